@@ -1,0 +1,55 @@
+# biped-codesign: build the book and run the tests.
+#
+#   make book       setup, then execute every notebook and build _build/html (strict)
+#   make test       setup, then unit tests + doctests, nbval, book, browser tests
+#   make setup      .venv (python3.11, environment.txt), vendored web assets
+#   make unit | nbval | browser   single test stages (browser needs a built book)
+#   make clean      remove _build;  make distclean  also .venv and _vendor
+#
+# Setup is idempotent and takes well under 5 s when nothing changed.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3.11
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+BUILD  := _build
+HTML   := $(BUILD)/html
+export PYTHON VENV
+
+.PHONY: help setup setup-browser book book-only test unit nbval browser clean distclean
+
+help:
+	@sed -n '2,9p' Makefile | sed 's/^# \{0,1\}//'
+
+setup:
+	@scripts/setup.sh venv vendor
+
+setup-browser: setup
+	@scripts/setup.sh chromium
+
+book: setup book-only
+
+# The build proper, without setup (used by `make test`, which has set up already).
+book-only:
+	@scripts/build_book.sh
+
+test: setup-browser
+	@scripts/run_tests.sh
+
+unit: setup
+	@scripts/run_tests.sh unit
+
+nbval: setup
+	@scripts/run_tests.sh nbval
+
+browser: setup-browser
+	@scripts/run_tests.sh browser
+
+clean:
+	rm -rf $(BUILD) .pytest_cache
+
+distclean: clean
+	rm -rf $(VENV) _vendor

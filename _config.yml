@@ -1,0 +1,102 @@
+# Jupyter Book 1 configuration for biped-codesign.
+# Build with `make book` (strict: -W -n --keep-going); see book/intro.md.
+title: "Co-design of a planar 5-link biped walker"
+author: "biped-codesign contributors"
+copyright: "2026"
+logo: ""
+
+# Only the files listed in _toc.yml are built; everything else is ignored.
+only_build_toc_files: true
+exclude_patterns:
+  - _build
+  - .venv
+  - .github
+  - .pytest_cache
+  - "**.ipynb_checkpoints"
+  - node_modules
+  - _vendor
+  - bench
+  - tests
+  - scripts
+  - .binder
+  - .ci
+  - README.md
+
+execute:
+  # Every build runs every notebook from scratch: no stale cache can hide an error.
+  execute_notebooks: force
+  raise_on_error: true
+  timeout: 600
+  allow_errors: false
+  stderr_output: show
+  run_in_temp: false
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - colon_fence
+    - deflist
+    - dollarmath
+    - linkify
+    - substitution
+    - tasklist
+  myst_dmath_double_inline: true
+
+bibtex_bibfiles:
+  - book/references.bib
+
+repository:
+  url: https://github.com/biped-codesign/biped-codesign
+  path_to_book: .
+  branch: main
+
+launch_buttons:
+  notebook_interface: classic
+  binderhub_url: https://mybinder.org
+  colab_url: https://colab.research.google.com
+  thebe: false
+
+html:
+  use_repository_button: true
+  use_issues_button: false
+  use_edit_page_button: false
+  use_multitoc_numbering: true
+  home_page_in_navbar: true
+
+sphinx:
+  local_extensions:
+    biped_api: _ext
+  extra_extensions:
+    - sphinx.ext.autodoc
+    - sphinx.ext.autosummary
+    - sphinx.ext.napoleon
+  config:
+    # Offline assets. _vendor/ is filled by `make setup` (npm pack, pinned
+    # versions in scripts/setup.sh) and copied into _build/html/_static/.
+    # Do NOT create a top-level _static/ folder: Jupyter Book then adds every
+    # .js/.css of every static path (all of MathJax) to every page.
+    html_static_path: [_vendor]
+    mathjax_path: mathjax/tex-chtml.js
+    nb_ipywidgets_js:
+      require/require.js: {}
+      widgets/embed-amd.js: {}
+    bibtex_reference_style: author_year
+    bibtex_default_style: plain
+    # numpydoc-style docstrings (see book/api.md).
+    napoleon_google_docstring: false
+    napoleon_numpy_docstring: true
+    napoleon_use_ivar: true
+    napoleon_use_rtype: false
+    autodoc_member_order: bysource
+    autodoc_typehints: description
+    autodoc_default_options:
+      members: true
+      undoc-members: false
+      show-inheritance: false
+    autosummary_generate: false
+    # Strict (-n) cross-references, but names outside the biped package
+    # (numpy, casadi, "array_like", "shape (5,)", ...) are not linkable offline.
+    nitpick_ignore_regex:
+      - ["py:.*", "(?!biped(\\.|$)).*"]
+    suppress_warnings:
+      - mystnb.unknown_mime_type

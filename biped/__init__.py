@@ -1,0 +1,18 @@
+"""biped-codesign: dynamics, simulation, trajectory optimisation and co-design of a planar 5-link walker."""
+
+from .dynamics import Model, derive, symbolic_functions
+from .kinematics import JOINTS, LINKS, POINTS, absolute_angles, relative_angles
+from .params import Link, Params
+
+__all__ = [
+    "Model",
+    "Params",
+    "Link",
+    "derive",
+    "symbolic_functions",
+    "JOINTS",
+    "LINKS",
+    "POINTS",
+    "absolute_angles",
+    "relative_angles",
+]
