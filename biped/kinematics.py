@@ -230,7 +230,7 @@ def forward_kinematics(q: Any, lengths: Any, coms: Any) -> tuple[dict[str, tuple
         along(foot, d[0], c_t),
         along(knee, d[1], c_f),
         along(hip, d[2], c_T),
-        along(swing_knee, d[3], l_f - c_f),  # c_f is measured from the knee
+        along(swing_knee, d[3], c_f),  # c_f is measured from the knee
         along(swing_foot, d[4], c_t),
     ]
     return points, centres
