@@ -3,6 +3,7 @@
 from .dynamics import Model, derive, symbolic_functions
 from .kinematics import JOINTS, LINKS, POINTS, absolute_angles, relative_angles
 from .params import Link, Params
+from .solver import Trajectory, simulate
 
 __all__ = [
     "Model",
@@ -15,4 +16,6 @@ __all__ = [
     "POINTS",
     "absolute_angles",
     "relative_angles",
+    "Trajectory",
+    "simulate",
 ]
