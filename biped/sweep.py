@@ -1,0 +1,477 @@
+"""Nested co-design: solve the fixed-ratio problem over a grid of ratios.
+
+The *nested* (or sequential) approach to co-design keeps the design outside
+the trajectory optimisation: for each tibia/femur ratio ``r`` of a grid the
+fixed-ratio step problem is solved, giving the curve ``J*(r)``, and the best
+grid point (refined by a bounded scalar search) is the design.  It is slower
+than the simultaneous approach of :mod:`biped.codesign` but it shows the whole
+curve, and with it whether the optimum is interior and whether the problem
+has several local optima.
+
+Two things make the sweep robust and fast:
+
+* **warm starts along the grid**: each point starts from the solution of its
+  neighbour, which is already nearly right;
+* **two branches**: a nonlinear programme can converge to different local
+  optima at neighbouring ratios, depending on where it starts.  The grid is
+  therefore swept *up* (increasing ratio) and *down*, and the lower cost is
+  kept at every point; :attr:`SweepResult.branches_differ` marks the points
+  where the two branches disagree.
+
+The solver is anything that maps ``(ratio, warm)`` to a :class:`PointSolution`
+(:class:`RatioSolver`); :mod:`biped.codesign` builds one from a step problem.
+With ``processes=2`` the two branches run in two worker processes; the solver
+is then built in each worker by a picklable zero-argument *factory*.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import multiprocessing
+import queue as queue_module
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Protocol, Sequence
+
+import numpy as np
+
+__all__ = [
+    "PointSolution",
+    "RatioSolver",
+    "SweepResult",
+    "sweep",
+    "refine_minimum",
+    "ratio_grid",
+    "BRANCHES",
+    "CSV_COLUMNS",
+]
+
+#: Sweep directions: increasing and decreasing ratio.
+BRANCHES: tuple[str, ...] = ("up", "down")
+#: Columns of :meth:`SweepResult.to_csv`.
+CSV_COLUMNS: tuple[str, ...] = (
+    "ratio", "cost", "branch", "success", "cost_up", "success_up",
+    "cost_down", "success_down", "branches_differ",
+)
+
+
+@dataclass(frozen=True)
+class PointSolution:
+    """The fixed-ratio problem solved at one ratio.
+
+    Attributes
+    ----------
+    ratio : float
+        Tibia/femur length ratio ``l_t / l_f``.
+    cost : float
+        Optimal cost (``nan`` if the solver failed to return one).
+    success : bool
+        Whether the solver reported convergence.
+    warm : object
+        What the next solve is warm-started from (typically the primal and
+        dual solution); must be picklable for ``processes > 1``.
+    data : object
+        Anything else the caller wants to keep (e.g. the trajectory).
+    """
+
+    ratio: float
+    cost: float
+    success: bool
+    warm: Any = field(default=None, repr=False, compare=False)
+    data: Any = field(default=None, repr=False, compare=False)
+
+
+class RatioSolver(Protocol):
+    """Solves the fixed-ratio problem: ``solver(ratio, warm) -> PointSolution``.
+
+    ``warm`` is ``None`` for a cold start (the solver's own initial guess) or
+    the :attr:`PointSolution.warm` of an earlier solve.
+    """
+
+    def __call__(self, ratio: float, warm: Any | None) -> PointSolution:  # pragma: no cover
+        ...
+
+
+def ratio_grid(lo: float, hi: float, n: int) -> np.ndarray:
+    """``n`` equally spaced ratios from ``lo`` to ``hi`` (both included).
+
+    Parameters
+    ----------
+    lo, hi : float
+        Bounds of the tibia/femur ratio, ``0 < lo < hi``.
+    n : int
+        Number of points, >= 2.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+
+    Examples
+    --------
+    >>> ratio_grid(0.5, 1.5, 5).tolist()
+    [0.5, 0.75, 1.0, 1.25, 1.5]
+    """
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 2:
+        raise ValueError(f"a ratio grid needs an integer number of points >= 2, got {n!r}")
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or hi <= lo:
+        raise ValueError(f"ratio grid bounds must satisfy 0 < lo < hi, got lo={lo!r}, hi={hi!r}")
+    return np.linspace(lo, hi, int(n))
+
+
+def _check_ratios(ratios: Any) -> np.ndarray:
+    r = np.asarray(ratios, dtype=float)
+    if r.ndim != 1 or r.size < 2:
+        raise ValueError(f"ratios must be a 1-d grid of at least 2 values, got shape {r.shape}")
+    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+        bad = r[~np.isfinite(r) | (r <= 0)][0]
+        raise ValueError(f"ratios must be finite and > 0, got {bad!r}")
+    if np.any(np.diff(r) <= 0):
+        raise ValueError("ratios must be strictly increasing")
+    return r
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Cost against ratio from an up and a down sweep.
+
+    Attributes
+    ----------
+    ratios : ndarray, shape (n,)
+        The grid, increasing.
+    up, down : tuple of PointSolution, length n (or empty)
+        Solutions of each branch, both ordered by increasing ratio.
+    rtol : float
+        Relative cost difference above which two branches count as different
+        optima (:attr:`branches_differ`).
+    """
+
+    ratios: np.ndarray
+    up: tuple[PointSolution, ...]
+    down: tuple[PointSolution, ...]
+    rtol: float = 1e-3
+
+    # ---- per-branch arrays
+    def _branch(self, name: str) -> tuple[PointSolution, ...]:
+        return self.up if name == "up" else self.down
+
+    def branch_cost(self, name: str) -> np.ndarray:
+        """Cost of one branch, ``nan`` where it failed, shape (n,)."""
+        sols = self._branch(name)
+        if not sols:
+            return np.full(self.ratios.shape, np.nan)
+        return np.array([s.cost if s.success else np.nan for s in sols], dtype=float)
+
+    @property
+    def cost_up(self) -> np.ndarray:
+        """Cost of the up branch, shape (n,) (``nan`` where it failed)."""
+        return self.branch_cost("up")
+
+    @property
+    def cost_down(self) -> np.ndarray:
+        """Cost of the down branch, shape (n,) (``nan`` where it failed)."""
+        return self.branch_cost("down")
+
+    # ---- lower envelope
+    @property
+    def branch(self) -> np.ndarray:
+        """Which branch is kept at each point (``"up"``, ``"down"`` or ``""`` if both failed)."""
+        up, down = self.cost_up, self.cost_down
+        out = np.where(np.isnan(down) | (up <= down), "up", "down")
+        out = np.where(np.isnan(up) & ~np.isnan(down), "down", out)
+        return np.where(np.isnan(up) & np.isnan(down), "", out).astype(str)
+
+    @property
+    def cost(self) -> np.ndarray:
+        """Lower of the two branches' costs, shape (n,); ``nan`` where both failed."""
+        return np.fmin(self.cost_up, self.cost_down)
+
+    @property
+    def success(self) -> np.ndarray:
+        """Whether at least one branch converged, shape (n,)."""
+        return ~np.isnan(self.cost)
+
+    @property
+    def branches_differ(self) -> np.ndarray:
+        """Points where both branches converged to costs differing by more than ``rtol``, shape (n,)."""
+        up, down = self.cost_up, self.cost_down
+        both = ~np.isnan(up) & ~np.isnan(down)
+        scale = np.maximum(np.abs(np.where(both, np.fmin(up, down), 1.0)), 1e-12)
+        return both & (np.abs(np.where(both, up - down, 0.0)) > self.rtol * scale)
+
+    def solution(self, index: int) -> PointSolution:
+        """The kept (lower-branch) solution at grid point ``index``."""
+        name = self.branch[index]
+        if not name:
+            raise ValueError(f"no branch converged at ratio {self.ratios[index]:.4f}")
+        return self._branch(str(name))[index]
+
+    @property
+    def best_index(self) -> int:
+        """Index of the lowest converged cost."""
+        if not np.any(self.success):
+            raise ValueError("no point of the sweep converged")
+        return int(np.nanargmin(self.cost))
+
+    @property
+    def best_ratio(self) -> float:
+        """Grid ratio of the lowest cost."""
+        return float(self.ratios[self.best_index])
+
+    @property
+    def best_cost(self) -> float:
+        """Lowest converged cost on the grid."""
+        return float(self.cost[self.best_index])
+
+    @property
+    def best_at_bound(self) -> bool:
+        """Whether the grid minimum is the first or the last grid point."""
+        return self.best_index in (0, len(self.ratios) - 1)
+
+    def nearest(self, ratio: float) -> PointSolution:
+        """Kept solution at the converged grid point nearest to ``ratio``."""
+        ok = np.flatnonzero(self.success)
+        if ok.size == 0:
+            raise ValueError("no point of the sweep converged")
+        return self.solution(int(ok[np.argmin(np.abs(self.ratios[ok] - ratio))]))
+
+    # ---- export
+    def rows(self) -> list[dict[str, Any]]:
+        """One dict per grid point with the keys of :data:`CSV_COLUMNS`."""
+        out = []
+        up, down, cost = self.cost_up, self.cost_down, self.cost
+        differ, branch = self.branches_differ, self.branch
+
+        def num(v: float) -> float | None:
+            return None if math.isnan(v) else float(v)
+
+        for i, r in enumerate(self.ratios):
+            out.append({
+                "ratio": float(r),
+                "cost": num(cost[i]),
+                "branch": str(branch[i]),
+                "success": bool(self.success[i]),
+                "cost_up": num(up[i]),
+                "success_up": bool(self.up[i].success) if self.up else False,
+                "cost_down": num(down[i]),
+                "success_down": bool(self.down[i].success) if self.down else False,
+                "branches_differ": bool(differ[i]),
+            })
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: the rows and the grid minimum."""
+        best: dict[str, Any] = {}
+        if np.any(self.success):
+            best = {"ratio": self.best_ratio, "cost": self.best_cost, "at_bound": self.best_at_bound}
+        return {"points": self.rows(), "best": best, "rtol": self.rtol}
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        """The summary as JSON text (also written to ``path`` if given)."""
+        text = json.dumps(self.to_dict(), indent=1)
+        if path is not None:
+            Path(path).write_text(text + "\n", encoding="utf8")
+        return text
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """The rows as CSV text (empty fields for failed solves; also written to ``path``)."""
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
+        writer.writeheader()
+        for row in self.rows():
+            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+        text = buf.getvalue()
+        if path is not None:
+            Path(path).write_text(text, encoding="utf8")
+        return text
+
+
+def _run_branch(
+    solver: RatioSolver,
+    ratios: np.ndarray,
+    name: str,
+    warm_start: Any,
+    tick: Callable[[], None],
+) -> list[PointSolution]:
+    """Solve along one branch, each point warm-started from the last converged one."""
+    order = range(len(ratios)) if name == "up" else range(len(ratios) - 1, -1, -1)
+    warm = warm_start
+    out: dict[int, PointSolution] = {}
+    for i in order:
+        sol = solver(float(ratios[i]), warm)
+        out[i] = sol
+        # A failed solve is a bad place to start the next one from: keep the last good one.
+        if sol.success:
+            warm = sol.warm
+        tick()
+    return [out[i] for i in range(len(ratios))]
+
+
+# Worker-process side of the parallel sweep (module level so it can be pickled).
+_WORKER_QUEUE: Any = None
+
+
+def _init_worker(q: Any) -> None:
+    global _WORKER_QUEUE
+    _WORKER_QUEUE = q
+
+
+def _worker_branch(factory: Callable[[], RatioSolver], ratios: np.ndarray, name: str, warm_start: Any) -> list[PointSolution]:
+    solver = factory()
+    return _run_branch(solver, ratios, name, warm_start, lambda: _WORKER_QUEUE.put(name))
+
+
+def _progress_bar(total: int, enabled: bool, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, disable=not enabled, desc=desc, unit="solve", leave=True)
+
+
+def sweep(
+    solver: RatioSolver | None,
+    ratios: Sequence[float] | np.ndarray,
+    *,
+    branches: Iterable[str] = BRANCHES,
+    warm_start: Any = None,
+    processes: int = 1,
+    factory: Callable[[], RatioSolver] | None = None,
+    progress: bool = True,
+    rtol: float = 1e-3,
+) -> SweepResult:
+    """Solve the fixed-ratio problem over a grid, warm-started, up and down.
+
+    Parameters
+    ----------
+    solver : RatioSolver or None
+        Solves one ratio (used when ``processes == 1``).
+    ratios : array_like, shape (n,)
+        Strictly increasing grid of tibia/femur ratios.
+    branches : iterable of {"up", "down"}
+        Which directions to sweep.  Each branch starts from ``warm_start`` at
+        its first point (the lowest ratio for "up", the highest for "down").
+    warm_start : object, optional
+        Warm start of each branch's first point (``None``: cold start).
+    processes : {1, 2}
+        2 runs the two branches in two worker processes (needs ``factory``).
+    factory : callable, optional
+        Picklable zero-argument callable returning a :class:`RatioSolver`; it
+        is called once in each worker process.  With ``processes == 1`` and no
+        ``solver`` it is called once here.
+    progress : bool
+        Show a ``tqdm.auto`` progress bar (text in a terminal, a widget in
+        Jupyter).
+    rtol : float
+        Relative cost difference for :attr:`SweepResult.branches_differ`.
+
+    Returns
+    -------
+    SweepResult
+
+    Examples
+    --------
+    A toy "solver" with two local optima ``a`` and ``b``: it stays on the
+    branch it was warm-started from, and ``a`` ends at r = 1.5.  The up sweep
+    follows ``a``, the down sweep follows ``b``; the lower one is kept.
+
+    >>> def toy(r, warm):
+    ...     branch = warm if warm is not None else ("a" if r < 1 else "b")
+    ...     if branch == "a" and r > 1.5:
+    ...         branch = "b"
+    ...     cost = (r - 0.8) ** 2 if branch == "a" else (r - 1.2) ** 2 + 0.1
+    ...     return PointSolution(r, cost, True, warm=branch)
+    >>> res = sweep(toy, [0.5, 1.0, 1.5, 2.0], progress=False)
+    >>> res.branch.tolist(), res.branches_differ.tolist()
+    (['up', 'up', 'down', 'up'], [True, True, True, False])
+    """
+    r = _check_ratios(ratios)
+    names = list(branches)
+    if not names or any(b not in BRANCHES for b in names) or len(set(names)) != len(names):
+        raise ValueError(f"branches must be distinct values from {BRANCHES}, got {names!r}")
+    if processes not in (1, 2):
+        raise ValueError(f"processes must be 1 or 2 (one per branch), got {processes!r}")
+    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol >= 0):
+        raise ValueError(f"rtol must be a finite number >= 0, got {rtol!r}")
+    results: dict[str, list[PointSolution]] = {}
+    total = len(r) * len(names)
+    bar = _progress_bar(total, progress, f"sweep {r[0]:.2f}..{r[-1]:.2f}")
+    try:
+        if processes == 1 or len(names) == 1:
+            if solver is None:
+                if factory is None:
+                    raise ValueError("sweep needs a solver or a factory")
+                solver = factory()
+            for name in names:
+                results[name] = _run_branch(solver, r, name, warm_start, lambda: bar.update(1))
+        else:
+            if factory is None:
+                raise ValueError("a parallel sweep (processes=2) needs a picklable factory")
+            ctx = multiprocessing.get_context("spawn")  # fresh interpreters: no forked CasADi state
+            with ctx.Manager() as manager:
+                q = manager.Queue()
+                with ProcessPoolExecutor(max_workers=2, mp_context=ctx, initializer=_init_worker, initargs=(q,)) as pool:
+                    futures = {name: pool.submit(_worker_branch, factory, r, name, warm_start) for name in names}
+                    done = 0
+                    while done < total:
+                        try:
+                            q.get(timeout=0.2)
+                            done += 1
+                            bar.update(1)
+                        except queue_module.Empty:
+                            failed = [f for f in futures.values() if f.done() and f.exception() is not None]
+                            if failed:
+                                raise failed[0].exception()  # type: ignore[misc]
+                            if all(f.done() for f in futures.values()):
+                                break
+                    results = {name: f.result() for name, f in futures.items()}
+    finally:
+        bar.close()
+    return SweepResult(r, tuple(results.get("up", ())), tuple(results.get("down", ())), rtol=float(rtol))
+
+
+def refine_minimum(
+    solver: RatioSolver,
+    result: SweepResult,
+    *,
+    xtol: float = 1e-4,
+    maxiter: int = 30,
+) -> PointSolution:
+    """Refine the sweep's minimum by a bounded scalar search between its grid neighbours.
+
+    Every trial ratio is warm-started from the kept solution at the nearest
+    grid point, so the search stays on the lower branch.
+
+    Parameters
+    ----------
+    solver : RatioSolver
+    result : SweepResult
+    xtol : float
+        Tolerance on the ratio.
+    maxiter : int
+        Maximum number of solves.
+
+    Returns
+    -------
+    PointSolution
+        The best solve found (possibly the grid point itself).
+    """
+    from scipy.optimize import minimize_scalar
+
+    i = result.best_index
+    n = len(result.ratios)
+    lo = result.ratios[max(i - 1, 0)]
+    hi = result.ratios[min(i + 1, n - 1)]
+    best = result.solution(i)
+    tried: list[PointSolution] = [best]
+
+    def f(x: float) -> float:
+        sol = solver(float(x), result.nearest(x).warm)
+        tried.append(sol)
+        return sol.cost if sol.success and math.isfinite(sol.cost) else math.inf
+
+    minimize_scalar(f, bounds=(float(lo), float(hi)), method="bounded", options={"xatol": xtol, "maxiter": maxiter})
+    good = [s for s in tried if s.success and math.isfinite(s.cost)]
+    return min(good, key=lambda s: s.cost)
