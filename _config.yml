@@ -66,6 +66,7 @@ html:
 sphinx:
   local_extensions:
     biped_api: _ext
+    biped_offline: _ext
   extra_extensions:
     - sphinx.ext.autodoc
     - sphinx.ext.autosummary
@@ -76,6 +77,10 @@ sphinx:
     # Do NOT create a top-level _static/ folder: Jupyter Book then adds every
     # .js/.css of every static path (all of MathJax) to every page.
     html_static_path: [_vendor]
+    # pydata-sphinx-theme reads this template variable; unset, every first
+    # visit logs "Got invalid theme mode" as a console error.
+    html_context:
+      default_mode: auto
     mathjax_path: mathjax/tex-chtml.js
     nb_ipywidgets_js:
       require/require.js: {}

@@ -18,6 +18,7 @@ VENDOR=_vendor
 MATHJAX=mathjax@3.2.2
 HTML_MANAGER=@jupyter-widgets/html-manager@1.0.15   # ipywidgets 8 embed bundle
 REQUIREJS=requirejs@2.3.8
+FONTAWESOME=font-awesome@4.7.0   # icons of matplotlib's to_jshtml animations
 
 log() { printf '[setup] %s\n' "$*"; }
 
@@ -42,10 +43,11 @@ setup_venv() {
 }
 
 setup_vendor() {
-    local want="$MATHJAX $HTML_MANAGER $REQUIREJS" have=""
+    local want="$MATHJAX $HTML_MANAGER $REQUIREJS $FONTAWESOME" have=""
     [[ -f "$VENDOR/.stamp" ]] && have=$(cat "$VENDOR/.stamp")
     if [[ "$want" == "$have" && -f "$VENDOR/mathjax/tex-chtml.js" \
-          && -f "$VENDOR/widgets/embed-amd.js" && -f "$VENDOR/require/require.js" ]]; then
+          && -f "$VENDOR/widgets/embed-amd.js" && -f "$VENDOR/require/require.js" \
+          && -f "$VENDOR/font-awesome/css/font-awesome.min.css" ]]; then
         return 0
     fi
     command -v npm >/dev/null || { echo "error: npm not found (apt-get install -y npm)" >&2; exit 1; }
@@ -53,7 +55,7 @@ setup_vendor() {
     local tmp
     tmp=$(mktemp -d)
     trap 'rm -rf "$tmp"' RETURN
-    (cd "$tmp" && npm pack --silent "$MATHJAX" "$HTML_MANAGER" "$REQUIREJS" >/dev/null)
+    (cd "$tmp" && npm pack --silent "$MATHJAX" "$HTML_MANAGER" "$REQUIREJS" "$FONTAWESOME" >/dev/null)
     local t
     for t in "$tmp"/*.tgz; do
         mkdir -p "${t%.tgz}" && tar -xzf "$t" -C "${t%.tgz}"
@@ -67,6 +69,10 @@ setup_vendor() {
        "$tmp"/jupyter-widgets-html-manager-*/package/dist/*.{woff,woff2,ttf,eot,svg} \
        "$VENDOR.new/widgets/"
     cp "$tmp"/requirejs-*/package/require.js "$VENDOR.new/require/"
+    # Font Awesome 4: css/ and fonts/ (the css refers to ../fonts/).
+    mkdir -p "$VENDOR.new/font-awesome"
+    cp -r "$tmp"/font-awesome-*/package/{css,fonts} "$VENDOR.new/font-awesome/"
+    rm -f "$VENDOR.new/font-awesome/css/"*.map
     echo "$want" > "$VENDOR.new/.stamp"
     rm -rf "$VENDOR" && mv "$VENDOR.new" "$VENDOR"
 }

@@ -1,0 +1,68 @@
+"""Browser tests of the built book: every page of ``_toc.yml``.
+
+Each page is served from ``_build/html`` on 127.0.0.1 and loaded in Debian's
+chromium; :func:`browser_check.check_page` lists what must hold (HTTP 200, all
+images loaded, every equation typeset by the vendored MathJax, no console
+error, no request to another host, animations and static sliders react).
+
+Outside ``make test`` these tests skip when the book has not been built
+(``make book``) or chromium is missing; inside ``make test``
+(``BIPED_REQUIRE_BOOK=1``) they fail instead.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import browser_check  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+HTML = ROOT / "_build" / "html"
+PAGES = browser_check.pages_from_toc(ROOT / "_toc.yml")
+REQUIRED = os.environ.get("BIPED_REQUIRE_BOOK") == "1"
+
+pytestmark = pytest.mark.browser
+
+
+def _unavailable(reason: str):
+    if REQUIRED:
+        pytest.fail(f"{reason} (BIPED_REQUIRE_BOOK=1: required in make test)")
+    pytest.skip(f"{reason}; run `make book` (or `make test`) first")
+
+
+@pytest.fixture(scope="module")
+def base_url():
+    if not (HTML / "index.html").is_file():
+        _unavailable(f"no built book at {HTML}")
+    with browser_check.serve(HTML) as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(browser_check.CHROMIUM).exists():
+        _unavailable(f"{browser_check.CHROMIUM} not installed (make setup-browser)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = browser_check.launch(p)
+        yield b
+        b.close()
+
+
+def test_toc_lists_pages():
+    assert PAGES and PAGES[0] == "book/intro"
+    assert len(PAGES) == len(set(PAGES)), "a page is listed twice in _toc.yml"
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_page(page, base_url, browser):
+    html = HTML / f"{page}.html"
+    assert html.is_file(), f"{page} is in _toc.yml but {html} was not built"
+    problems = browser_check.check_page(browser, f"{base_url}{page}.html")
+    assert not problems, f"{page}.html:\n  " + "\n  ".join(problems)
