@@ -17,10 +17,11 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 def _info(args: argparse.Namespace) -> int:
     from .dynamics import Model
     from .kinematics import JOINTS
+    from .params import PARAM_NAMES
 
     model = Model(passive=args.passive)
     out = {
-        "params": dict(zip(__import__("biped.params", fromlist=["PARAM_NAMES"]).PARAM_NAMES, model.p.tolist())),
+        "params": dict(zip(PARAM_NAMES, model.p.tolist())),
         "ratio": model.params.ratio,
         "leg_length": model.params.leg_length,
         "total_mass": model.params.total_mass,
