@@ -39,6 +39,10 @@ __all__ = [
     "impact_velocities",
     "casadi_heel_strike",
     "GROUND_TOLERANCE",
+    "angular_momentum",
+    "energy_loss",
+    "seed_striking_foot_velocity",
+    "foot_velocities",
 ]
 
 #: Largest swing-foot height [m] accepted as "on the ground" by :func:`heel_strike`.
@@ -186,3 +190,111 @@ def casadi_heel_strike() -> Any:
     S = ca.DM(_S)
     x_plus = ca.vertcat(S @ q, S @ sol[:5])
     return ca.Function("heel_strike", [x, p], [x_plus, sol[7:]], ["x_minus", "p"], ["x_plus", "impulse"])
+
+
+@functools.lru_cache(maxsize=1)
+def _com_velocity_function() -> Any:
+    """CasADi ``(q[5], dq[5], p[13]) -> vG[2, 5]``: CoM velocities with the stance foot fixed."""
+    import casadi as ca
+
+    fn = symbolic_functions()
+    q = ca.SX.sym("q", 5)
+    dq = ca.SX.sym("dq", 5)
+    p = ca.SX.sym("p", len(PARAM_NAMES))
+    G = ca.vec(fn.coms(q, p))  # column-major: (x1, y1, x2, y2, ...)
+    V = ca.reshape(ca.jtimes(G, q, dq), 2, 5)
+    return ca.Function("com_velocities", [q, dq, p], [V], ["q", "dq", "p"], ["vG"])
+
+
+def angular_momentum(model: Model, q: Any, dq_e: Any, point: Any = (0.0, 0.0)) -> float:
+    """Angular momentum of the whole walker about a fixed point [kg m^2/s].
+
+    ``sum_i m_i (G_i - point) x v_Gi + I_i omega_i`` over the five links, in
+    the frame of the current stance foot.
+
+    Parameters
+    ----------
+    model : Model
+    q : array_like, shape (5,)
+        Joint angles [rad]; the stance foot is at the origin.
+    dq_e : array_like, shape (5,) or (7,)
+        Joint rates [rad/s], optionally followed by the stance-foot velocity
+        ``(vx, vy)`` [m/s] (extended coordinates; zero when omitted).
+    point : array_like, shape (2,)
+        The point [m].
+
+    Returns
+    -------
+    float
+    """
+    q = np.asarray(q, dtype=float)
+    dq_e = np.asarray(dq_e, dtype=float)
+    if dq_e.shape not in ((5,), (7,)):
+        raise ValueError(f"dq_e must have shape (5,) or (7,), got {dq_e.shape}")
+    foot_v = dq_e[5:7] if dq_e.shape == (7,) else np.zeros(2)
+    vG = np.asarray(_com_velocity_function()(q, dq_e[:5], model.p)).T + foot_v  # (5, 2)
+    r = model.coms(q) - np.asarray(point, dtype=float)  # (5, 2)
+    pr = model.params
+    masses = np.array([pr.tibia.mass, pr.femur.mass, pr.trunk.mass, pr.femur.mass, pr.tibia.mass])
+    inertias = np.array([pr.tibia.inertia, pr.femur.inertia, pr.trunk.inertia, pr.femur.inertia, pr.tibia.inertia])
+    omega = np.cumsum(dq_e[:5])
+    return float(np.sum(masses * (r[:, 0] * vG[:, 1] - r[:, 1] * vG[:, 0]) + inertias * omega))
+
+
+def energy_loss(model: Model, x_minus: Any) -> tuple[float, float]:
+    """Kinetic energy lost in the rigid impact, two ways [J].
+
+    Returns
+    -------
+    direct : float
+        ``T- - T+`` from the extended mass matrix.
+    formula : float
+        ``1/2 (dqe+ - dqe-)^T D_e (dqe+ - dqe-)`` (the loss of a perfectly
+        inelastic impact, a Carnot-type result).
+    """
+    x_minus = np.asarray(x_minus, dtype=float)
+    q, dq = x_minus[:5], x_minus[5:]
+    De = model.extended_mass_matrix(q)
+    dqe_minus = np.concatenate([dq, [0.0, 0.0]])
+    dqe_plus, _ = impact_velocities(model, q, dq)
+    delta = dqe_plus - dqe_minus
+    direct = 0.5 * dqe_minus @ De @ dqe_minus - 0.5 * dqe_plus @ De @ dqe_plus
+    return float(direct), float(0.5 * delta @ De @ delta)
+
+
+def foot_velocities(model: Model, q: Any, dq_e: Any) -> dict[str, np.ndarray]:
+    """World velocities of both feet [m/s] in extended coordinates (old labels).
+
+    Parameters
+    ----------
+    q : array_like, shape (5,)
+    dq_e : array_like, shape (7,)
+        Joint rates and the velocity of the stance foot.
+
+    Returns
+    -------
+    dict
+        ``"stance_foot"`` and ``"swing_foot"``: ndarray, shape (2,).
+    """
+    dq_e = np.asarray(dq_e, dtype=float)
+    if dq_e.shape != (7,):
+        raise ValueError(f"dq_e must have shape (7,), got {dq_e.shape}")
+    return {"stance_foot": dq_e[5:7].copy(), "swing_foot": model.swing_foot_jacobian(q) @ dq_e}
+
+
+def seed_striking_foot_velocity(model: Model, x_minus: Any) -> np.ndarray:
+    """Velocity of the striking foot [m/s] just after the seed's eq. 15, in the pre-impact frame.
+
+    The seed's map keeps the old stance foot pinned (its rates ``S dq+``,
+    expressed in the old labels, are those of the pinned model), so the foot
+    that hits the ground goes on moving with ``E [S dq+; 0; 0]``.  The rigid
+    map gives exactly zero here.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+    """
+    x_plus = seed_impact(model, x_minus)
+    q = np.asarray(x_minus, dtype=float)[:5]
+    dq_old_labels = _S @ x_plus[5:]
+    return model.swing_foot_jacobian(q) @ np.concatenate([dq_old_labels, [0.0, 0.0]])

@@ -1,14 +1,24 @@
-"""Drawing the walker: stick figures (and, later, sequences and animations)."""
+"""Drawing the walker: stick figures, snapshot sequences, animations and GIFs.
+
+The free (swing) leg is always red, so a leg swap at heel strike is visible.
+Animations of a :class:`biped.simulate.Walk` are resampled to at most
+``max_frames`` frames and every frame updates the same line artists, so that
+saving a GIF of two steps takes seconds.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from .dynamics import Model
 
-__all__ = ["draw_walker"]
+if TYPE_CHECKING:
+    from .simulate import Walk
+
+__all__ = ["draw_walker", "plot_snapshots", "animate_walk", "save_gif", "frame_indices"]
 
 STANCE_COLOR = "tab:blue"
 SWING_COLOR = "tab:red"
@@ -75,3 +85,132 @@ def draw_walker(
         artists.append(ax.axhline(0.0, color="0.5", lw=1))
     ax.set_aspect("equal")
     return artists
+
+
+def _limits(model: Model, walk: "Walk", margin: float = 0.15) -> tuple[tuple[float, float], tuple[float, float]]:
+    P = np.stack([v for v in model.points(walk.x[:, :5]).values()], axis=1)  # (M, 6, 2)
+    xs = P[:, :, 0] + walk.foot_x[:, None]
+    ys = P[:, :, 1]
+    return (float(xs.min()) - margin, float(xs.max()) + margin), (min(float(ys.min()), 0.0) - margin / 2, float(ys.max()) + margin)
+
+
+def plot_snapshots(
+    model: Model,
+    walk: "Walk",
+    times: Sequence[float],
+    *,
+    titles: Sequence[str] | None = None,
+    axes: Any = None,
+) -> Any:
+    """The seed's Fig. 6: the walker at chosen times, one panel each, in one world frame.
+
+    Parameters
+    ----------
+    model : Model
+    walk : Walk
+    times : sequence of float
+        Times [s]; at an impact time the pre-impact sample (the contact
+        instant) is drawn.
+    titles : sequence of str, optional
+    axes : sequence of matplotlib Axes, optional
+        One per time; a new figure when omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        fig, axes = plt.subplots(1, len(times), figsize=(3.2 * len(times), 3.6), sharey=True)
+        axes = np.atleast_1d(axes)
+    else:
+        fig = axes[0].figure
+    xlim, ylim = _limits(model, walk)
+    for i, (ax, time) in enumerate(zip(axes, times)):
+        k = walk.at(time, before_impact=True)
+        draw_walker(ax, model, walk.x[k, :5], origin=float(walk.foot_x[k]))
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        ax.set_title(titles[i] if titles is not None else f"t = {walk.t[k]:.3f} s")
+        ax.set_xlabel("x [m]")
+    axes[0].set_ylabel("y [m]")
+    return fig
+
+
+def frame_indices(walk: "Walk", max_frames: int = 60) -> np.ndarray:
+    """Sample indices of at most ``max_frames`` frames evenly spaced in time, always with the last sample."""
+    if int(max_frames) != max_frames or max_frames < 2:
+        raise ValueError(f"max_frames must be an integer >= 2, got {max_frames!r}")
+    times = np.linspace(walk.t[0], walk.t[-1], int(max_frames))
+    idx = np.array([walk.at(t) for t in times])
+    idx[-1] = len(walk.t) - 1
+    return np.unique(idx)
+
+
+def animate_walk(model: Model, walk: "Walk", *, max_frames: int = 60, fps: int = 20, figsize: tuple[float, float] = (6.0, 3.2), dpi: int = 80) -> Any:
+    """Animation of a walk: the stick figure (free foot red) and the time.
+
+    Parameters
+    ----------
+    model : Model
+    walk : Walk
+    max_frames : int
+        At most this many frames (evenly spaced in time).
+    fps : int
+        Frames per second of playback.
+    figsize : (float, float)
+        Figure size [in].
+    dpi : int
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        Use ``.to_jshtml()`` for an HTML/JS player, or :func:`save_gif`.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    idx = frame_indices(walk, max_frames)
+    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
+    xlim, ylim = _limits(model, walk)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    ax.axhline(0.0, color="0.5", lw=1)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    stance = ax.plot([], [], "-o", color=STANCE_COLOR, lw=3, ms=4)[0]
+    trunk = ax.plot([], [], "-", color=TRUNK_COLOR, lw=4)[0]
+    swing = ax.plot([], [], "-o", color=SWING_COLOR, lw=3, ms=4)[0]
+    free_foot = ax.plot([], [], "o", color=SWING_COLOR, ms=7)[0]
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
+    P = model.points(walk.x[idx, :5])
+    plt.close(fig)  # the animation keeps the figure; do not show a static copy
+
+    def update(i: int) -> list[Any]:
+        k = idx[i]
+        ox = walk.foot_x[k]
+
+        def xy(*names: str) -> tuple[np.ndarray, np.ndarray]:
+            pts = np.array([P[n][i] for n in names])
+            return pts[:, 0] + ox, pts[:, 1]
+
+        stance.set_data(*xy("stance_foot", "stance_knee", "hip"))
+        trunk.set_data(*xy("hip", "trunk_top"))
+        swing.set_data(*xy("hip", "swing_knee", "swing_foot"))
+        free_foot.set_data(*xy("swing_foot"))
+        label.set_text(f"t = {walk.t[k]:.2f} s   step {walk.step[k]}")
+        return [stance, trunk, swing, free_foot, label]
+
+    return FuncAnimation(fig, update, frames=len(idx), interval=1000.0 / fps, blit=False)
+
+
+def save_gif(animation: Any, path: str | Path, fps: int = 20) -> Path:
+    """Write an animation as a GIF with Pillow; returns the path."""
+    from matplotlib.animation import PillowWriter
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    animation.save(str(path), writer=PillowWriter(fps=fps))
+    return path

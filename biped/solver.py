@@ -87,8 +87,8 @@ def rk_tableau(method: str) -> tuple[tuple[tuple[float, ...], ...], tuple[float,
     Examples
     --------
     >>> A, b, c = rk_tableau("rk3")
-    >>> sum(b)
-    1.0
+    >>> round(sum(b), 12), len(b)
+    (1.0, 3)
     """
     if method not in _TABLEAUX:
         raise ValueError(f"fixed-step method must be one of {tuple(_TABLEAUX)}, got {method!r}")
