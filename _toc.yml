@@ -11,6 +11,11 @@ root: book/intro
 defaults:
   numbered: true
 parts:
+  - caption: Modelling
+    numbered: true
+    chapters:
+      - file: book/kinematics
+      - file: book/lagrangian
   - caption: Reference
     numbered: true
     chapters:

@@ -1,51 +1,63 @@
 """Sphinx extension: API reference for the modules of ``biped`` that exist.
 
 ``book/api.md`` contains the marker line ``<!-- biped-api-modules -->``.  When
-Sphinx reads that page, the marker is replaced by one section per module of
-:data:`MODULES` whose file ``biped/<name>.py`` exists, each rendered with
-``automodule`` (numpydoc docstrings through ``sphinx.ext.napoleon``).  Modules
-that are planned but not written yet are listed as such, so the page never
-references a module that is missing and the strict (``-W``) build keeps passing
-while the package grows.  A new module is added to the reference by adding its
-name to :data:`MODULES`.
+Sphinx reads that page, the marker is replaced by one section per public
+module ``biped/<name>.py`` (names not starting with ``_``), each rendered with
+``automodule`` (numpydoc docstrings through ``sphinx.ext.napoleon``).  The
+modules of :data:`ORDER` come first, in the order of the chapters, then any
+other module alphabetically; the section title is the first line of the
+module docstring.  Planned modules that are not written yet are listed as
+such, so the page never references a missing module and the strict (``-W``)
+build keeps passing while the package grows.
 """
 
 from __future__ import annotations
 
+import ast
 from pathlib import Path
 
 MARKER = "<!-- biped-api-modules -->"
 API_DOCNAME = "book/api"
 
-#: Planned modules, in the order of the book's chapters.
-MODULES: tuple[tuple[str, str], ...] = (
-    ("params", "Physical parameters of the walker"),
-    ("kinematics", "Forward kinematics and joint positions"),
-    ("dynamics", "Euler-Lagrange equations of motion"),
-    ("impact", "Heel-strike impact map"),
-    ("solver", "Numerical integration of the single-stance dynamics"),
-    ("simulate", "Multi-step simulation with impacts"),
-    ("plotting", "Figures and animations"),
-    ("optimisation", "Trajectory optimisation with CasADi"),
-    ("codesign", "Tibia/femur co-design"),
+#: Chapter order of the planned modules; these are reported when missing.
+ORDER: tuple[str, ...] = (
+    "params",
+    "kinematics",
+    "dynamics",
+    "impact",
+    "solver",
+    "simulate",
+    "plotting",
+    "optimisation",
+    "codesign",
 )
 
 
-def existing_modules(root: Path) -> list[tuple[str, str]]:
-    """Return the ``(name, summary)`` pairs of :data:`MODULES` present under *root*."""
+def module_summary(path: Path) -> str:
+    """First line of the module docstring of *path* (without importing it)."""
+    try:
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf8")))
+    except (SyntaxError, UnicodeDecodeError):
+        doc = None
+    line = (doc or "").strip().splitlines()[0].strip() if doc else ""
+    return line.rstrip(".")
+
+
+def existing_modules(root: Path) -> list[str]:
+    """Public module names under ``root/biped``, chapter order first."""
     pkg = root / "biped"
-    return [(n, s) for n, s in MODULES if (pkg / f"{n}.py").is_file()]
+    found = {p.stem for p in pkg.glob("*.py") if not p.stem.startswith("_")}
+    return [n for n in ORDER if n in found] + sorted(found - set(ORDER))
 
 
 def render(root: Path) -> str:
     """MyST Markdown that replaces :data:`MARKER` in ``book/api.md``."""
     present = existing_modules(root)
-    names = {n for n, _ in present}
-    missing = [n for n, _ in MODULES if n not in names]
+    missing = [n for n in ORDER if n not in present]
     out: list[str] = []
     if present:
         out += ["```{eval-rst}", ".. autosummary::", ""]
-        out += [f"   biped.{n}" for n, _ in present]
+        out += [f"   biped.{n}" for n in present]
         out += ["```", ""]
     else:
         out += ["No module of the `biped` package has been written yet.", ""]
@@ -58,10 +70,12 @@ def render(root: Path) -> str:
             "```",
             "",
         ]
-    for name, summary in present:
+    for name in present:
+        summary = module_summary(root / "biped" / f"{name}.py")
+        title = f"`biped.{name}`" + (f": {summary}" if summary else "")
         out += [
             f"(api-{name})=",
-            f"## `biped.{name}`: {summary.lower()}",
+            f"## {title}",
             "",
             "```{eval-rst}",
             f".. automodule:: biped.{name}",
@@ -79,4 +93,4 @@ def _source_read(app, docname, source):
 
 def setup(app):
     app.connect("source-read", _source_read)
-    return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
+    return {"version": "1.1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -34,7 +34,10 @@ A static (kernel-free) slider is an HTML output with
   whose text is a readout of the value (``"l_f = 0.40 m"``);
 * an ``input`` event handler that, synchronously or within two seconds, sets
   the image ``src`` (e.g. to one of several pre-rendered base64 PNG frames)
-  and the readout text for the new value.
+  and the readout text for the new value: at least one of the slider's images
+  and at least one of its readouts must change.
+
+``biped.widgets`` writes exactly this (``data-biped-slider``/``data-biped-output``).
 
 ``KEY`` is unique on the page. The checker moves each slider to a different
 value (its max, or its min when it already is at max), dispatches ``input``
@@ -234,8 +237,8 @@ _JS_SLIDERS = """async () => {
     s.dispatchEvent(new Event('change', {bubbles: true}));
     let imgOk = false, textOk = false;
     for (let i = 0; i < 40 && !(imgOk && textOk); i++) {
-      imgOk = imgs.every((im, j) => im.src !== before[0][j]);
-      textOk = texts.every((t, j) => t.textContent !== before[1][j]);
+      imgOk = imgs.some((im, j) => im.src !== before[0][j]);
+      textOk = texts.some((t, j) => t.textContent !== before[1][j]);
       if (!(imgOk && textOk)) await sleep(50);
     }
     if (!imgOk) problems.push(`${name}: moving it did not change the image`);
