@@ -1,0 +1,65 @@
+"""Drawings and animations: the right number of panels and frames, the free foot red, a GIF on disk."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.colors import to_rgba  # noqa: E402
+
+from biped.dynamics import Model  # noqa: E402
+from biped.kinematics import relative_angles  # noqa: E402
+from biped.plotting import SWING_COLOR, animate_walk, draw_walker, frame_indices, plot_snapshots, save_gif  # noqa: E402
+from biped.simulate import walk  # noqa: E402
+
+MODEL = Model()
+X0 = np.concatenate([relative_angles(np.array([0.2, 0.1, 0.0, -0.1, -0.3])), [-1.5, 0.0, 0.0, 0.0, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def two_steps():
+    return walk(MODEL, X0, n_steps=2)
+
+
+def test_draw_walker_swing_leg_red() -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    draw_walker(ax, MODEL, X0[:5], origin=0.5)
+    pts = MODEL.points(X0[:5])
+    red = [ln for ln in ax.lines if to_rgba(ln.get_color()) == to_rgba(SWING_COLOR)]
+    xs = np.concatenate([ln.get_xdata() for ln in red])
+    assert np.isclose(xs, pts["swing_foot"][0] + 0.5).any()
+    plt.close(fig)
+
+
+def test_snapshots_one_panel_per_time(two_steps) -> None:
+    import matplotlib.pyplot as plt
+
+    t_e = two_steps.impact_times[0]
+    fig = plot_snapshots(MODEL, two_steps, [0.0, t_e, t_e + 0.05])
+    assert len(fig.axes) == 3
+    # The contact panel shows the pre-impact state: its red foot is on the ground.
+    red = [ln for ln in fig.axes[1].lines if to_rgba(ln.get_color()) == to_rgba(SWING_COLOR)]
+    assert min(np.min(ln.get_ydata()) for ln in red) == pytest.approx(0.0, abs=1e-9)
+    plt.close(fig)
+
+
+def test_frames_are_limited_and_end_at_the_end(two_steps) -> None:
+    idx = frame_indices(two_steps, 30)
+    assert len(idx) <= 30 and idx[-1] == len(two_steps.t) - 1
+    with pytest.raises(ValueError, match="max_frames must be an integer >= 2"):
+        frame_indices(two_steps, 1)
+
+
+def test_gif_written(two_steps, tmp_path) -> None:
+    from PIL import Image
+
+    anim = animate_walk(MODEL, two_steps, max_frames=12)
+    path = save_gif(anim, tmp_path / "walk.gif", fps=10)
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == len(frame_indices(two_steps, 12))
+    assert "<script" in anim.to_jshtml()
