@@ -231,10 +231,12 @@ def _compiled(actuated: tuple[int, ...], method: str, substeps: int) -> Any:
     name = f"biped_{method}_s{substeps}_u{''.join(map(str, actuated))}"
     try:
         with tempfile.TemporaryDirectory() as tmp:
+            # Generate into a private temporary directory (never the working directory:
+            # parallel test workers would race on the same file name).
+            gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+            gen.add(sx)
+            gen.generate(tmp + os.sep)
             src = Path(tmp) / f"{name}.c"
-            sx.generate(f"{name}.c", {"with_header": False})
-            # CasADi writes into the working directory; move it next to nothing else.
-            shutil.move(f"{name}.c", src)
             code = src.read_bytes()
             key = hashlib.sha256(code + ca.__version__.encode()).hexdigest()[:16]
             lib = cache_dir() / "compiled" / f"{name}-{key}.so"
