@@ -19,5 +19,6 @@ parts:
   - caption: Reference
     numbered: true
     chapters:
+      - file: book/seed
       - file: book/api
       - file: book/bibliography
