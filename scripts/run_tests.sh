@@ -51,7 +51,7 @@ skip_stage() {  # skip_stage NAME REASON
 }
 
 stage_unit() {
-    "${PYTEST[@]}" -n 2 --dist loadfile -m "not browser" tests biped
+    "${PYTEST[@]}" -n 2 --dist loadfile --durations=5 -m "not browser" tests biped
 }
 
 stage_nbval() {
@@ -62,7 +62,7 @@ stage_nbval() {
         return 5
     fi
     # -n 2 --dist loadfile: one notebook (one kernel) per worker.
-    "${PYTEST[@]}" -n 2 --dist loadfile --nbval --nbval-sanitize-with tests/nbval_sanitize.cfg \
+    "${PYTEST[@]}" -n 2 --dist loadfile --durations=5 --nbval --nbval-sanitize-with tests/nbval_sanitize.cfg \
         --nbval-cell-timeout 600 --ignore=_build -o addopts="" "${nbs[@]}"
 }
 
@@ -94,6 +94,11 @@ for i in "${!names[@]}"; do
     total=$(awk -v a="$total" -v b="${secs[$i]}" 'BEGIN{printf "%.1f", a+b}')
 done
 printf '%-10s %9s\n' total "$total"
+if [[ -f _build/book-build.log ]] && [[ " $* " == *" book "* ]]; then
+    printf '\nnotebook execution in the book build:\n'
+    sed -n 's/^.*\/\(book\/[^ ]*\): Executed notebook in \([0-9.]*\) seconds.*$/  \1  \2 s/p' \
+        _build/book-build.log
+fi
 if [[ $failed -ne 0 ]]; then
     echo "RESULT: FAILED"
     exit 1
