@@ -16,6 +16,11 @@ parts:
     chapters:
       - file: book/kinematics
       - file: book/lagrangian
+  - caption: Simulation
+    numbered: true
+    chapters:
+      - file: book/solver
+      - file: book/impact
   - caption: Reference
     numbered: true
     chapters:

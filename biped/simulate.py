@@ -28,7 +28,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .dynamics import Model
-from .impact import heel_strike
+from .impact import heel_strike, impact_velocities
 from .solver import simulate
 
 __all__ = ["Walk", "walk", "PhaseEvent"]
@@ -66,6 +66,11 @@ class Walk:
         States just before and just after each impact.
     outcome : str
         ``"completed: ..."``, ``"fell: ..."`` or ``"no heel strike: ..."``.
+    info : dict
+        ``"warnings"``: impacts whose vertical impulse is negative (the
+        ground would have to pull) or that drive the old stance foot
+        downward (it would not lift off); the run goes on, but such a step is
+        not physical for a foot that can only push.
     """
 
     t: np.ndarray
@@ -228,6 +233,7 @@ def walk(
     x_plus_l: list[np.ndarray] = []
     t0, x_start, leg, foot = 0.0, x0, 0, float(x0_foot)
     outcome = ""
+    warnings: list[str] = []
 
     def keep(traj_t: np.ndarray, traj_x: np.ndarray, traj_u: np.ndarray, k: int) -> None:
         ts.append(traj_t)
@@ -291,6 +297,13 @@ def walk(
         except ValueError as exc:
             outcome = f"fell: heel strike rejected at t = {t_end:.3f} s ({exc})"
             break
+        # A rigid unilateral contact can only push, and the old stance foot should lift off:
+        # report (not hide) impacts where the map needs the ground to pull, or drives the old foot down.
+        if impulse[1] < 0:
+            warnings.append(f"impact {len(impact_times)} at t = {t_end:.3f} s: vertical impulse {impulse[1]:.3g} N s < 0 (the ground would pull)")
+        dqe, _ = impact_velocities(model, x_end[:5], x_end[5:])
+        if dqe[6] < 0:
+            warnings.append(f"impact {len(impact_times)} at t = {t_end:.3f} s: the old stance foot moves down at {dqe[6]:.3g} m/s after impact")
         impact_times.append(t_end)
         impulses.append(impulse)
         x_minus_l.append(x_end)
@@ -315,5 +328,5 @@ def walk(
         x_minus=np.array(x_minus_l).reshape(-1, 10),
         x_plus=np.array(x_plus_l).reshape(-1, 10),
         outcome=outcome,
-        info={"method": method, "min_phase": min_phase, "hip_min": hip_min},
+        info={"method": method, "min_phase": min_phase, "hip_min": hip_min, "warnings": warnings},
     )

@@ -284,8 +284,9 @@ def trajectory_function(model: Model, n: int, method: str = "rk4", substeps: int
     Returns
     -------
     casadi.Function
-        ``(x0[10], U0[n_u, n], U1[n_u, n], p[13], H[1, n]) -> X[10, n]``,
-        the states at the ends of the intervals.
+        ``(x0[10], U0[n_u, n], U1[n_u, n], p[13, n], H[1, n]) -> X[10, n]``,
+        the states at the ends of the intervals; ``p`` may be given as one
+        column (13, 1), which CasADi repeats for every interval.
     """
     method, substeps = _check_fixed(method, substeps)
     if int(n) != n or n < 1:

@@ -111,3 +111,18 @@ def test_bad_input(kwargs: dict, message: str) -> None:
     args = {"x0": X0} | kwargs
     with pytest.raises(ValueError, match=message):
         walk(MODEL, args.pop("x0"), **args)
+
+
+def test_pulling_impulse_is_reported() -> None:
+    # A hard push of the swing leg: the second impact needs the ground to pull (negative vertical impulse).
+    x0 = np.concatenate([relative_angles(np.array([0.12, 0.19, 0.14, -0.05, -0.28])), [-1.95, 0.05, 0.27, 4.32, -3.32]])
+    w = walk(MODEL, x0, n_steps=3)
+    pulling = [k for k, imp in enumerate(w.impulses) if imp[1] < 0]
+    assert pulling, "this start was chosen for a pulling impact"
+    for k in pulling:
+        assert any(msg.startswith(f"impact {k} ") and "the ground would pull" in msg for msg in w.info["warnings"])
+
+
+def test_no_warnings_for_pushing_impacts(two_steps) -> None:
+    assert np.all(two_steps.impulses[:, 1] > 0)
+    assert not any("pull" in msg for msg in two_steps.info["warnings"])
