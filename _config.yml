@@ -76,13 +76,14 @@ sphinx:
     # versions in scripts/setup.sh) and copied into _build/html/_static/.
     # Do NOT create a top-level _static/ folder: Jupyter Book then adds every
     # .js/.css of every static path (all of MathJax) to every page.
-    html_static_path: [_vendor]
+    html_static_path: [_vendor, _ext/static]
     # pydata-sphinx-theme reads this template variable; unset, every first
     # visit logs "Got invalid theme mode" as a console error.
     html_context:
       default_mode: auto
     mathjax_path: mathjax/tex-chtml.js
     nb_ipywidgets_js:
+      biped/widgets-setup.js: {}
       require/require.js: {}
       widgets/embed-amd.js: {}
     bibtex_reference_style: author_year
