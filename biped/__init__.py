@@ -3,6 +3,8 @@
 from .dynamics import Model, derive, symbolic_functions
 from .kinematics import JOINTS, LINKS, POINTS, absolute_angles, relative_angles
 from .params import Link, Params
+from .impact import casadi_heel_strike, heel_strike
+from .simulate import Walk, walk
 from .solver import Trajectory, simulate
 
 __all__ = [
@@ -18,4 +20,8 @@ __all__ = [
     "relative_angles",
     "Trajectory",
     "simulate",
+    "heel_strike",
+    "casadi_heel_strike",
+    "Walk",
+    "walk",
 ]

@@ -148,7 +148,15 @@ def frame_indices(walk: "Walk", max_frames: int = 60) -> np.ndarray:
     return np.unique(idx)
 
 
-def animate_walk(model: Model, walk: "Walk", *, max_frames: int = 60, fps: int = 20, figsize: tuple[float, float] = (6.0, 3.2), dpi: int = 80) -> Any:
+def animate_walk(
+    model: Model,
+    walk: "Walk",
+    *,
+    max_frames: int = 60,
+    fps: int = 20,
+    figsize: tuple[float, float] | None = None,
+    dpi: int = 80,
+) -> Any:
     """Animation of a walk: the stick figure (free foot red) and the time.
 
     Parameters
@@ -159,8 +167,8 @@ def animate_walk(model: Model, walk: "Walk", *, max_frames: int = 60, fps: int =
         At most this many frames (evenly spaced in time).
     fps : int
         Frames per second of playback.
-    figsize : (float, float)
-        Figure size [in].
+    figsize : (float, float), optional
+        Figure size [in]; by default 4 in high and as wide as the walk needs.
     dpi : int
 
     Returns
@@ -172,14 +180,18 @@ def animate_walk(model: Model, walk: "Walk", *, max_frames: int = 60, fps: int =
     from matplotlib.animation import FuncAnimation
 
     idx = frame_indices(walk, max_frames)
-    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
     xlim, ylim = _limits(model, walk)
+    if figsize is None:
+        height = 4.0
+        figsize = (max(3.5, height * (xlim[1] - xlim[0]) / (ylim[1] - ylim[0]) + 1.0), height)
+    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
     ax.axhline(0.0, color="0.5", lw=1)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+    fig.tight_layout()
     stance = ax.plot([], [], "-o", color=STANCE_COLOR, lw=3, ms=4)[0]
     trunk = ax.plot([], [], "-", color=TRUNK_COLOR, lw=4)[0]
     swing = ax.plot([], [], "-o", color=SWING_COLOR, lw=3, ms=4)[0]
