@@ -14,7 +14,9 @@ so it runs ``--baseline-steps`` steps of h = 1 ms and its time is scaled to
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -118,6 +120,25 @@ def main() -> None:
     ref = simulate(model, X0, np.linspace(0, 0.001 * n, n + 1)).x
     rows.append((f"seed-style RK4 h = 0.001 s (sympy subs/evalf), {n} steps x {1000 / n:.0f}", f"{sec_seed:.0f} s", f"(same steps: |dx| {np.max(np.abs(xs - ref)):.0e})", "1000"))
 
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from biped.kinematics import relative_angles
+    from biped.plotting import animate_walk, save_gif
+    from biped.simulate import walk
+
+    walker = Model()
+    x_walk = np.concatenate([relative_angles([0.14, 0.13, -0.03, -0.07, -0.21]), [-1.68, 0.36, 2.05, 1.26, -1.22]])
+    sec_walk, two = best_of(lambda: walk(walker, x_walk, n_steps=2), 3)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        save_gif(animate_walk(walker, two, max_frames=60), Path(tmp) / "walk.gif")
+        sec_gif = time.perf_counter() - t0
+    extra = [
+        (f"hybrid walk, 2 steps ({two.t[-1]:.2f} s), adaptive + events + impacts", f"{sec_walk * 1e3:.0f} ms"),
+        ("GIF of those 2 steps, 60 frames (PillowWriter)", f"{sec_gif:.1f} s"),
+    ]
+
     width = max(len(r[0]) for r in rows)
     head = ("integrator, 1 s of passive motion", "wall time", "energy drift", "steps / evaluations")
     print(f"{head[0]:<{width}}  {head[1]:>10}  {head[2]:>12}  {head[3]}")
@@ -125,6 +146,9 @@ def main() -> None:
     for name, t, e, s in rows:
         print(f"{name:<{width}}  {t:>10}  {e:>12}  {s}")
     rk4_1ms = float(rows[2][1].split()[0]) / 1e3
+    print()
+    for name, t in extra:
+        print(f"{name:<{width}}  {t:>10}")
     print()
     print(f"seed-style baseline: {n} steps measured, scaled to 1000; substitution of the parameters took {t_build:.1f} s more")
     print(f"speed-up of compiled RK4 (h = 1 ms) over the seed-style baseline: {sec_seed / rk4_1ms:.2e}x")

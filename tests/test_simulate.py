@@ -126,3 +126,18 @@ def test_pulling_impulse_is_reported() -> None:
 def test_no_warnings_for_pushing_impacts(two_steps) -> None:
     assert np.all(two_steps.impulses[:, 1] > 0)
     assert not any("pull" in msg for msg in two_steps.info["warnings"])
+
+
+@pytest.mark.parametrize("method", ["adaptive", "rk4"])
+def test_constant_torque_work_in_a_step(method: str) -> None:
+    # Within a step, E(t) - E(0) = u . B^T (q(t) - q(0)) for constant u (power u . B^T dq): independent of the integrator.
+    u = np.array([2.0, -3.0, 1.0, 4.0])
+    w = walk(MODEL, X0, n_steps=1, u=lambda _t: u, method=method)
+    first = w.step == 0
+    x = w.x[first]
+    T, V = MODEL.energy(x[:, :5], x[:, 5:])
+    work = (x[:, :5] - x[0, :5]) @ MODEL.B @ u
+    np.testing.assert_allclose(T + V - T[0] - V[0], work, atol=1e-5)
+    assert np.all(w.u[first] == u)
+    passive = walk(MODEL, X0, n_steps=1, method=method)
+    assert np.max(np.abs(passive.x[len(x) // 2] - x[len(x) // 2])) > 1e-3  # the torques do act
