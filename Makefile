@@ -4,6 +4,7 @@
 #   make test       setup, then unit tests + doctests, nbval, book, browser tests
 #   make setup      .venv (python3.11, environment.txt), vendored web assets
 #   make unit | nbval | browser   single test stages (browser needs a built book)
+#   make serve      serve the built book on http://127.0.0.1:8000 (PORT=...)
 #   make clean      remove _build;  make distclean  also .venv and _vendor
 #
 # Setup is idempotent and takes well under 5 s when nothing changed.
@@ -19,10 +20,11 @@ BUILD  := _build
 HTML   := $(BUILD)/html
 export PYTHON VENV
 
-.PHONY: help setup setup-browser book book-only test unit nbval browser clean distclean
+.PHONY: help setup setup-browser book book-only test unit nbval browser serve clean distclean
+PORT ?= 8000
 
 help:
-	@sed -n '2,9p' Makefile | sed 's/^# \{0,1\}//'
+	@sed -n '2,10p' Makefile | sed 's/^# \{0,1\}//'
 
 setup:
 	@scripts/setup.sh venv vendor
@@ -47,6 +49,10 @@ nbval: setup
 
 browser: setup-browser
 	@scripts/run_tests.sh browser
+
+serve:
+	@test -f $(HTML)/index.html || { echo "no book in $(HTML): run make book"; exit 1; }
+	$(BIN)/python -m http.server --bind 127.0.0.1 --directory $(HTML) $(PORT)
 
 clean:
 	rm -rf $(BUILD) .pytest_cache
