@@ -492,40 +492,54 @@ class StepProblem:
 
         cfg, model = self.config, self.model
         N, nu = cfg.nodes, model.n_u
-        n_ctrl = N if cfg.method == "multiple_shooting" else N + 1
-        n_mid = N if cfg.method == "hermite_simpson" else 0
+        shooting = cfg.method == "multiple_shooting"
+        hermite = cfg.method == "hermite_simpson"
+        n_ctrl = N if shooting else N + 1
+        n_mid = N if hermite else 0
         n_d = 0 if self.design is None else self.design.size
+        # Multiple shooting chains RK steps through a CasADi Function mapped over
+        # the intervals (MX graph, the step's derivatives built once); collocation
+        # uses inverse dynamics with the accelerations as variables, which keeps
+        # every expression small enough to build and differentiate all in SX.
+        Sym = ca.MX if shooting else ca.SX
 
-        X = ca.SX.sym("X", 10, N + 1)
-        U = ca.SX.sym("U", nu, n_ctrl)
-        Um = ca.SX.sym("Um", nu, n_mid)
-        d = ca.SX.sym("d", n_d)
-        w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(Um), d)
-        self._layout = {
-            "X": (0, 10 * (N + 1)),
-            "U": (10 * (N + 1), 10 * (N + 1) + nu * n_ctrl),
-            "Um": (10 * (N + 1) + nu * n_ctrl, 10 * (N + 1) + nu * (n_ctrl + n_mid)),
-            "d": (10 * (N + 1) + nu * (n_ctrl + n_mid), w.numel()),
-        }
+        blocks = [("X", 10, N + 1), ("U", nu, n_ctrl), ("Um", nu, n_mid)]
+        if not shooting:
+            blocks += [("A", 5, N + 1), ("Am", 5, n_mid), ("Xm", 10, n_mid)]
+        blocks.append(("d", n_d, 1 if n_d else 0))
+        sym: dict[str, Any] = {}
+        self._layout: dict[str, tuple[int, int, int, int]] = {}
+        offset = 0
+        for name, rows, cols in blocks:
+            sym[name] = Sym.sym(name, rows, cols)
+            self._layout[name] = (offset, offset + rows * cols, rows, cols)
+            offset += rows * cols
+        w = ca.vertcat(*[ca.vec(sym[name]) for name, _, _ in blocks])
+        X, U, Um, d = sym["X"], sym["U"], sym["Um"], sym["d"]
         self._shape = (N, nu, n_ctrl, n_mid, n_d)
 
         # NLP parameters: walker p, step length D, duration T, boundary states
-        P = ca.SX.sym("P", len(PARAM_NAMES) + 2 + 20)
-        p = P[:13] if self.design is None else self.design.param_vector(d)
+        P = Sym.sym("P", len(PARAM_NAMES) + 2 + 20)
+        if self.design is None:
+            p = P[:13]
+        else:  # the design's map, built in SX, called on this graph's symbols
+            d_sx = ca.SX.sym("d", n_d)
+            p = ca.Function("design_p", [d_sx], [self.design.param_vector(d_sx)])(d)
         D, T = P[13], P[14]
         xa, xb = P[15:25], P[25:35]
         h = T / N
 
         fn = symbolic_functions()
-        f = model.casadi_dynamics()
         q_s, dq_s, p_s = ca.SX.sym("q", 5), ca.SX.sym("dq", 5), ca.SX.sym("p", 13)
         pts_s = fn.points(q_s, p_s)
         vel_s = ca.reshape(ca.jtimes(ca.vec(pts_s), q_s, dq_s), 2, 6)
         point_vel = ca.Function("point_velocities", [q_s, dq_s, p_s], [vel_s])
+        u_s, a_s = ca.SX.sym("u", nu), ca.SX.sym("a", 5)
+        residual = ca.Function(
+            "inverse_dynamics", [q_s, dq_s, a_s, u_s, p_s],
+            [fn.mass_matrix(q_s, p_s) @ a_s + fn.bias(q_s, dq_s, p_s) - ca.DM(model.B) @ u_s],
+        )
         C = ca.DM(_CUMSUM)
-
-        def dyn(x: Any, u: Any) -> Any:
-            return f(x, u, p)
 
         g: list[Any] = []
         lbg: list[float] = []
@@ -533,45 +547,56 @@ class StepProblem:
         names: list[str] = []
         defect_rows: list[int] = []
 
-        def add(block: str, expr: Any, lo: Any, hi: Any, labels: list[str]) -> None:
+        def add(block: str, expr: Any, lo: Any, hi: Any, labels: list[str], defect: bool = False) -> None:
             expr = ca.vec(expr)
             n = expr.numel()
             lo_a = np.broadcast_to(np.asarray(lo, dtype=float), (n,))
             hi_a = np.broadcast_to(np.asarray(hi, dtype=float), (n,))
+            if defect:
+                defect_rows.extend(range(len(names), len(names) + n))
             g.append(expr)
             lbg.extend(lo_a.tolist())
             ubg.extend(hi_a.tolist())
             names.extend(labels if len(labels) == n else [f"{block}[{i}]" for i in range(n)])
 
         state_labels = [f"q{i + 1}" for i in range(5)] + [f"dq{i + 1}" for i in range(5)]
+        joint_labels = [f"{j} torque balance" for j in JOINTS]
 
         # --- dynamics defects and cost
-        cost = 0
-        fk = [dyn(X[:, k], U[:, min(k, n_ctrl - 1)]) for k in range(N + 1)] if cfg.method != "multiple_shooting" else None
-        if cfg.method == "multiple_shooting":
-            step = self._rk_step(f, cfg.integrator, cfg.substeps)
-            for k in range(N):
-                start = len(names)
-                add("dynamics", X[:, k + 1] - step(X[:, k], U[:, k], p, h), 0, 0,
-                    _row_names("dynamics", state_labels, [k]))
-                defect_rows.extend(range(start, len(names)))
-                cost += h * 0.5 * ca.sumsqr(U[:, k])
-        elif cfg.method == "trapezoidal":
-            for k in range(N):
-                start = len(names)
-                add("dynamics", X[:, k + 1] - X[:, k] - h / 2 * (fk[k] + fk[k + 1]), 0, 0,
-                    _row_names("dynamics", state_labels, [k]))
-                defect_rows.extend(range(start, len(names)))
-                cost += h / 2 * 0.5 * (ca.sumsqr(U[:, k]) + ca.sumsqr(U[:, k + 1]))
+        if shooting:
+            step = self._rk_step(model.casadi_dynamics(), cfg.integrator, cfg.substeps).map(N)
+            x_next = step(X[:, :N], U, ca.repmat(p, 1, N), ca.repmat(h, 1, N))
+            add("dynamics", X[:, 1:] - x_next, 0, 0, _row_names("dynamics", state_labels, range(N)), defect=True)
+            cost = h * 0.5 * ca.sumsqr(U)
         else:
-            for k in range(N):
-                xm = (X[:, k] + X[:, k + 1]) / 2 + h / 8 * (fk[k] - fk[k + 1])
-                fm = dyn(xm, Um[:, k])
-                start = len(names)
-                add("dynamics", X[:, k + 1] - X[:, k] - h / 6 * (fk[k] + 4 * fm + fk[k + 1]), 0, 0,
-                    _row_names("dynamics", state_labels, [k]))
-                defect_rows.extend(range(start, len(names)))
-                cost += h / 6 * 0.5 * (ca.sumsqr(U[:, k]) + 4 * ca.sumsqr(Um[:, k]) + ca.sumsqr(U[:, k + 1]))
+            A, Am = sym["A"], sym["Am"]
+            fk = [ca.vertcat(X[5:, k], A[:, k]) for k in range(N + 1)]
+            for k in range(N + 1):
+                add("dynamics", residual(X[:5, k], X[5:, k], A[:, k], U[:, k], p), 0, 0,
+                    _row_names("inverse_dynamics", joint_labels, [k]), defect=True)
+            if hermite:
+                # separated form: the midpoint states are variables, so the
+                # interpolation and quadrature rows are linear and each
+                # nonlinear (torque-balance) row involves one point only
+                Xm = sym["Xm"]
+                for k in range(N):
+                    xm = Xm[:, k]
+                    fm = ca.vertcat(xm[5:], Am[:, k])
+                    add("dynamics", residual(xm[:5], xm[5:], Am[:, k], Um[:, k], p), 0, 0,
+                        _row_names("inverse_dynamics_mid", joint_labels, [k]), defect=True)
+                    add("dynamics", xm - (X[:, k] + X[:, k + 1]) / 2 - h / 8 * (fk[k] - fk[k + 1]), 0, 0,
+                        _row_names("hermite_midpoint", state_labels, [k]), defect=True)
+                    add("dynamics", X[:, k + 1] - X[:, k] - h / 6 * (fk[k] + 4 * fm + fk[k + 1]), 0, 0,
+                        _row_names("dynamics", state_labels, [k]), defect=True)
+                L = 0.5 * ca.sum1(U**2)
+                Lm = 0.5 * ca.sum1(Um**2)
+                cost = h / 6 * (ca.sum2(L[:, :N]) + ca.sum2(L[:, 1:]) + 4 * ca.sum2(Lm))
+            else:
+                for k in range(N):
+                    add("dynamics", X[:, k + 1] - X[:, k] - h / 2 * (fk[k] + fk[k + 1]), 0, 0,
+                        _row_names("dynamics", state_labels, [k]), defect=True)
+                L = 0.5 * ca.sum1(U**2)
+                cost = h / 2 * (ca.sum2(L[:, :N]) + ca.sum2(L[:, 1:]))
 
         # --- constraint blocks
         pts = [fn.points(X[:5, k], p) for k in range(N + 1)]
@@ -582,9 +607,13 @@ class StepProblem:
         if cfg.has("boundary_states"):
             add("boundary_states", X[:, 0] - xa, 0, 0, _row_names("boundary_start", state_labels, None))
             add("boundary_states", X[:, N] - xb, 0, 0, _row_names("boundary_end", state_labels, None))
-        if cfg.has("foot_boundary"):
+        if cfg.has("foot_boundary") and not cfg.has("periodic"):
+            # with periodicity the start point follows from the end point (the
+            # relabelling maps (D, 0) to (-D, 0)); stating it twice would make
+            # the constraints linearly dependent and the multipliers unbounded
             add("foot_boundary", pts[0][:, i_foot] - ca.vertcat(-D, 0), 0, 0,
                 ["foot_boundary[start x]", "foot_boundary[start y]"])
+        if cfg.has("foot_boundary"):
             add("foot_boundary", pts[N][:, i_foot] - ca.vertcat(D, 0), 0, 0,
                 ["foot_boundary[end x]", "foot_boundary[end y]"])
         if cfg.has("hip_velocity_signs"):
@@ -645,7 +674,7 @@ class StepProblem:
             a, b = self._layout["U"][0], self._layout["Um"][1]
             lbx[a:b], ubx[a:b] = -cfg.torque_limit, cfg.torque_limit
         if self.design is not None:
-            a, b = self._layout["d"]
+            a, b = self._layout["d"][:2]
             lbx[a:b], ubx[a:b] = self.design.lower, self.design.upper
         self._lbx, self._ubx = lbx, ubx
         # cost and defects as functions of (w, P), for reporting
@@ -756,12 +785,33 @@ class StepProblem:
         dq = np.tile((qT - q0) / T, (N + 1, 1))
         X = np.hstack([q, dq])
         w = np.zeros(self.n_w)
-        a, b = self._layout["X"]
-        w[a:b] = X.ravel()  # column-major vec of (10, N+1) = row-major of (N+1, 10)
+        self._put(w, "X", X)
+        if "A" in self._layout:
+            # the linear guess has no acceleration; its torques balance the
+            # actuated rows of M a + C (gravity and centrifugal terms)
+            walker = Model(Params.from_vector(P[:13]) if self.design is None else self.design.params(
+                self.design.initial if design_initial is None else design_initial), passive=self.config.passive)
+            bias = walker.bias(q, dq)
+            U = bias[:, list(walker.actuated)]
+            self._put(w, "A", np.zeros((N + 1, 5)))
+            self._put(w, "U", U)
+            if n_mid:
+                self._put(w, "Um", 0.5 * (U[:-1] + U[1:]))
+                self._put(w, "Am", np.zeros((N, 5)))
+                self._put(w, "Xm", 0.5 * (X[:-1] + X[1:]))
         if n_d:
-            a, b = self._layout["d"]
-            w[a:b] = self.design.initial if design_initial is None else np.asarray(design_initial, dtype=float)
+            self._put(w, "d", self.design.initial if design_initial is None else design_initial)
         return w
+
+    def _put(self, w: np.ndarray, name: str, value: Any) -> None:
+        """Write a block, given as (columns, rows) = (nodes, entries), into ``w``."""
+        a, b, rows, cols = self._layout[name]
+        w[a:b] = np.asarray(value, dtype=float).reshape(cols, rows).ravel()
+
+    def _take(self, w: np.ndarray, name: str) -> np.ndarray:
+        """A block of ``w`` as an array of shape (columns, rows), e.g. (N + 1, 10) for the states."""
+        a, b, rows, cols = self._layout[name]
+        return np.asarray(w[a:b], dtype=float).reshape(cols, rows)
 
     def _guess_from_gait(self, gait: Gait, P: np.ndarray) -> np.ndarray:
         """Interpolate a gait (any method, any N, any duration) onto this problem's grid."""
@@ -774,22 +824,24 @@ class StepProblem:
         X = np.column_stack([np.interp(s_nodes, s_old, gait.x[:, i]) for i in range(10)])
         X[:, 5:] *= gait.t[-1] / T  # rates scale with the duration
         w = np.zeros(self.n_w)
-        a, b = self._layout["X"]
-        w[a:b] = X.ravel()
+        self._put(w, "X", X)
+        if "A" in self._layout:
+            self._put(w, "A", np.gradient(X[:, 5:], T / N, axis=0))
         t_old = lambda s: s * gait.t[-1]  # noqa: E731
         if self.config.method == "multiple_shooting":
             su = (np.arange(N) + 0.5) / N
         else:
             su = s_nodes
-        a, b = self._layout["U"]
-        w[a:b] = np.asarray(gait.control(t_old(su))).ravel()
+        self._put(w, "U", gait.control(t_old(su)))
         if n_mid:
-            a, b = self._layout["Um"]
-            w[a:b] = np.asarray(gait.control(t_old((np.arange(N) + 0.5) / N))).ravel()
+            s_mid = (np.arange(N) + 0.5) / N
+            self._put(w, "Um", gait.control(t_old(s_mid)))
+            xm = np.column_stack([np.interp(s_mid, s_old, gait.x[:, i]) for i in range(10)])
+            self._put(w, "Am", np.column_stack([np.interp(s_mid, s_nodes, np.gradient(X[:, 5 + i], T / N))
+                                                for i in range(5)]))
+            self._put(w, "Xm", xm)
         if n_d:
-            a, b = self._layout["d"]
-            vals = [gait.design.get(nm, x0) for nm, x0 in zip(self.design.names, self.design.initial)]
-            w[a:b] = vals
+            self._put(w, "d", [gait.design.get(nm, x0) for nm, x0 in zip(self.design.names, self.design.initial)])
         return w
 
     # ---------------------------------------------------------------- solve
@@ -881,12 +933,9 @@ class StepProblem:
     def _gait(self, sol: dict[str, Any], P: np.ndarray, stats: dict[str, Any], wall: float, warm: bool) -> Gait:
         N, nu, n_ctrl, n_mid, n_d = self._shape
         w = np.asarray(sol["x"]).ravel()
-        a, b = self._layout["X"]
-        X = w[a:b].reshape(N + 1, 10)
-        a, b = self._layout["U"]
-        U = w[a:b].reshape(n_ctrl, nu)
-        a, b = self._layout["Um"]
-        Um = w[a:b].reshape(n_mid, nu) if n_mid else None
+        X = self._take(w, "X")
+        U = self._take(w, "U")
+        Um = self._take(w, "Um") if n_mid else None
         g = np.asarray(sol["g"]).ravel()
         viol = np.maximum(self._lbg - g, g - self._ubg)
         bx = np.maximum(self._lbx - w, w - self._ubx)
@@ -894,8 +943,7 @@ class StepProblem:
         max_defect = float(np.max(np.abs(g[self._defect_rows]), initial=0.0))
         design: dict[str, float] = {}
         if n_d:
-            a, b = self._layout["d"]
-            design = {nm: float(v) for nm, v in zip(self.design.names, w[a:b])}
+            design = {nm: float(v) for nm, v in zip(self.design.names, self._take(w, "d").ravel())}
         pv = np.asarray(self._p_fn(w, P), dtype=float).ravel()
         cost = float(self._cost_fn(w, P))
         return Gait(
