@@ -97,7 +97,7 @@ def main() -> None:
     sec, traj = best_of(lambda: simulate(model, X0, grid, method="rk3"))
     rows.append(("RK3 h = 0.001 s, compiled", f"{sec * 1e3:.2f} ms", f"{drift(model, traj.x):.2e}", "1000"))
     sec, traj = best_of(lambda: simulate(model, X0, grid, method="adaptive", rtol=1e-8, atol=1e-10), 3)
-    rows.append(("adaptive DOP853 rtol 1e-8 (solve_ivp, CasADi rhs)", f"{sec * 1e3:.1f} ms", f"{drift(model, traj.x):.2e}", f"{traj.info['n_steps']} out, {traj.n_rhs} rhs"))
+    rows.append(("adaptive DOP853 rtol 1e-8 (solve_ivp, CasADi rhs)", f"{sec * 1e3:.1f} ms", f"{drift(model, traj.x):.2e}", f"{traj.info['n_out']} out, {traj.n_rhs} rhs"))
 
     f = _casadi_dynamics(model.actuated).expand()
     u0 = np.zeros(model.n_u)

@@ -366,8 +366,8 @@ def simulate(
         Parameter vector; ``model.p`` by default.
     events : sequence of callables ``g(t, x) -> float``
         Event functions in :func:`scipy.integrate.solve_ivp`'s convention
-        (optional attributes ``terminal`` and ``direction``).  Terminal events
-        stop the run at the located root.  The fixed-step methods look for
+        (optional attributes ``terminal`` and ``direction``).  Only terminal
+        events are used: the first located root stops the run.  The fixed-step methods look for
         sign changes between grid samples and locate the root by solving
         ``g(x_k stepped by s) = 0`` for the step ``s`` (Brent's method), so
         the event state is exactly an RK state.
@@ -442,22 +442,30 @@ def _simulate_fixed(
     values = np.array([[g(tk, xk) for g in events] for tk, xk in zip(t, x)])
     step = _compiled(model.actuated, method, substeps) if compiled else _step_sx(model.actuated, method, substeps)
     for k in range(len(t) - 1):
+        h = H[k]
+
+        def partial(s: float, k: int = k, h: float = h) -> np.ndarray:
+            # A step of length s from sample k, with the input interpolated as on the full interval.
+            u1 = U0[k] + (s / h) * (U1[k] - U0[k])
+            return np.asarray(step(x[k], U0[k], u1, p, s)).ravel()
+
+        roots = []
         for e in terminal:
             g0, g1 = values[k, e], values[k + 1, e]
             direction = getattr(events[e], "direction", 0)
-            crossed = (g0 > 0 >= g1) if direction < 0 else (g0 < 0 <= g1) if direction > 0 else (g0 * g1 <= 0 and g0 != g1)
+            if direction < 0:
+                crossed = g0 > 0 >= g1
+            elif direction > 0:
+                crossed = g0 < 0 <= g1
+            else:
+                crossed = g0 * g1 <= 0 and g0 != g1
             if not crossed or (g0 == 0 and k == 0):
                 continue
-            h = H[k]
-
-            def partial(s: float, k: int = k, h: float = h) -> np.ndarray:
-                # A step of length s with the input interpolated as on the full interval.
-                frac = s / h
-                u1 = U0[k] + frac * (U1[k] - U0[k])
-                return np.asarray(step(x[k], U0[k], u1, p, s)).ravel()
-
             g = events[e]
             s_root = brentq(lambda s: g(t[k] + s, partial(s)), 0.0, h, xtol=1e-14, rtol=4 * np.finfo(float).eps)
+            roots.append((s_root, e))
+        if roots:  # the earliest root in this interval stops the run
+            s_root, e = min(roots)
             t_ev, x_ev = t[k] + s_root, partial(s_root)
             return Trajectory(
                 np.append(t[: k + 1], t_ev),
@@ -510,7 +518,7 @@ def _simulate_adaptive(
     if sol.status == -1:
         raise RuntimeError(f"adaptive integration failed: {sol.message}")
     tt, xx = sol.t, sol.y.T
-    info: dict[str, Any] = {"n_steps": int(len(sol.t)), "message": sol.message}
+    info: dict[str, Any] = {"n_out": int(len(sol.t)), "message": sol.message}
     event = t_ev = x_ev = None
     if sol.status == 1:  # a terminal event
         # The terminal event that fired is the one located last (an earlier one would have stopped the run).

@@ -177,3 +177,19 @@ def test_bad_input(kwargs: dict, message: str) -> None:
 def test_bad_fixed_method_name() -> None:
     with pytest.raises(ValueError, match="fixed-step method must be one of"):
         step_function(Model(), "adaptive")
+
+
+@pytest.mark.parametrize("method", ["rk4", "adaptive"])
+def test_earliest_of_several_events_stops_the_run(method: str) -> None:
+    def level(height: float):
+        def g(t: float, x: np.ndarray) -> float:
+            return float(FREE.points(x[:5])["hip"][1] - height)
+
+        g.terminal = True  # type: ignore[attr-defined]
+        g.direction = -1  # type: ignore[attr-defined]
+        return g
+
+    # The hip passes 0.7005 m just before 0.7003 m, inside the same 1 ms interval: the second event must win.
+    traj = simulate(FREE, X0, np.linspace(0, 1, 1001), method=method, events=[level(0.7003), level(0.7005)])
+    assert traj.event == 1
+    assert FREE.points(traj.x_event[:5])["hip"][1] == pytest.approx(0.7005, abs=1e-9)
