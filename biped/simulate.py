@@ -14,10 +14,12 @@ Examples
 --------
 >>> import numpy as np
 >>> from biped.dynamics import Model
+>>> from biped.kinematics import relative_angles
 >>> model = Model()
->>> walk_ = walk(model, np.array([0.25, 0.1, -0.3, 0.25, -0.4, -0.8, 0, 0, 0, 0]), n_steps=1)
->>> walk_.outcome.split(":")[0] in ("completed", "fell", "no heel strike")
-True
+>>> x0 = np.concatenate([relative_angles([0.2, 0.1, 0.0, -0.1, -0.3]), [-1.5, 0, 0, 0, 0]])
+>>> run = walk(model, x0, n_steps=2)
+>>> run.outcome, run.n_impacts, sorted(set(run.stance.tolist()))
+('completed: 2 steps', 2, [0, 1])
 """
 
 from __future__ import annotations
