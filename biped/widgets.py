@@ -6,9 +6,12 @@
   follows the contract of ``tests/browser_check.py``: the range input carries
   ``data-biped-slider="KEY"``; every ``<img>`` and the readout carry
   ``data-biped-output="KEY"``.
-* :class:`biped.codesign.LiveCodesign` (built on this module's
-  :func:`figure_to_data_uri` only for its static snapshot) re-solves the step
-  problem when an ipywidgets slider moves.
+* :class:`LiveCodesign` re-solves the fixed-ratio step problem when an
+  ipywidgets slider (ratio, walking speed) moves, warm-started from the
+  nearest solution already found.
+
+:func:`draw_gait`, :func:`draw_torques` and :func:`gait_frames` draw the
+pictures both sliders show.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import json
 import re
 from typing import Any, Sequence
 
-__all__ = ["figure_to_data_uri", "static_slider_html"]
+__all__ = ["figure_to_data_uri", "static_slider_html", "draw_gait", "draw_torques", "gait_frames", "LiveCodesign"]
 
 _KEY = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,40}$")
 
@@ -142,3 +145,221 @@ def static_slider_html(
 def _script_safe(text: str) -> str:
     """JSON that cannot close the ``<script>`` element it sits in."""
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+# ------------------------------------------------------------------ drawings
+def draw_gait(ax: Any, gait: Any, *, snapshots: int = 6, title: str | None = None) -> None:
+    """Strobe picture of one step: the walker at ``snapshots`` evenly spaced times.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    gait : biped.gait.Gait
+    snapshots : int
+        Number of poses, from the first to the last node (>= 2).
+    title : str, optional
+    """
+    import numpy as np
+
+    from .dynamics import Model
+    from .params import Params
+    from .plotting import draw_walker
+
+    if snapshots < 2:
+        raise ValueError(f"snapshots must be >= 2, got {snapshots!r}")
+    model = Model(Params.from_vector(gait.p), passive=gait.passive)
+    idx = np.unique(np.linspace(0, len(gait.t) - 1, snapshots).round().astype(int))
+    for j, k in enumerate(idx):
+        draw_walker(ax, model, gait.x[k, :5], show_coms=False, ground=(j == 0), alpha=0.25 + 0.75 * j / (len(idx) - 1))
+    ax.set_xlim(-0.75, 0.75)
+    ax.set_ylim(-0.05, 1.55)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if title:
+        ax.set_title(title)
+
+
+def draw_torques(ax: Any, gait: Any, *, ylim: float | None = None, title: str | None = None) -> None:
+    """Joint torques of a gait against time, one line per actuated joint.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    gait : biped.gait.Gait
+    ylim : float, optional
+        Symmetric y-limit [N m] (keeps several pictures comparable).
+    title : str, optional
+    """
+    import numpy as np
+
+    from .kinematics import JOINTS
+
+    t = np.linspace(gait.t[0], gait.t[-1], 200)
+    tau = gait.torques(t)
+    for j in gait.actuated:
+        ax.plot(t, tau[:, j], label=JOINTS[j].replace("_", " "))
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("torque [N m]")
+    if ylim is not None:
+        ax.set_ylim(-ylim, ylim)
+    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    if title:
+        ax.set_title(title)
+
+
+def gait_frames(gaits: Sequence[Any], titles: Sequence[str], *, torque_ylim: float | None = None,
+                dpi: float = 60) -> list[list[str]]:
+    """Two small PNG data URIs per gait (strobe picture, torques), for :func:`static_slider_html`.
+
+    Parameters
+    ----------
+    gaits : sequence of biped.gait.Gait
+    titles : sequence of str
+        Title of each gait's pictures.
+    torque_ylim : float, optional
+        Common torque axis limit [N m]; default: the largest torque of all gaits.
+    dpi : float
+
+    Returns
+    -------
+    list of [gait_uri, torque_uri]
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    if torque_ylim is None:
+        torque_ylim = 1.1 * max(float(np.max(np.abs(g.u))) for g in gaits)
+    out = []
+    for gait, title in zip(gaits, titles):
+        fig1, ax1 = plt.subplots(figsize=(3.6, 3.4))
+        draw_gait(ax1, gait, title=title)
+        fig1.tight_layout()
+        fig2, ax2 = plt.subplots(figsize=(4.4, 3.4))
+        draw_torques(ax2, gait, ylim=torque_ylim, title=title)
+        fig2.tight_layout()
+        out.append([figure_to_data_uri(fig1, dpi=dpi), figure_to_data_uri(fig2, dpi=dpi)])
+        plt.close(fig1)
+        plt.close(fig2)
+    return out
+
+
+# --------------------------------------------------------------- live slider
+class LiveCodesign:
+    """An ipywidgets slider pair (ratio, walking speed) that re-solves the step on every move.
+
+    Each solve is warm-started from the nearest solution already found (in
+    the scaled ``(ratio, speed)`` plane), so a small move costs a few IPOPT
+    iterations.  The step length is kept and the duration follows the speed,
+    ``T = D / v``.
+
+    Parameters
+    ----------
+    solver : biped.codesign.FixedRatioSolver
+        The compiled fixed-ratio problem.
+    gaits : iterable of Gait
+        Solutions already known (e.g. from a sweep), used as warm starts.
+    ratio_range : (float, float)
+        Slider range of ``l_t / l_f``.
+    speed_range : (float, float)
+        Slider range of the walking speed [m/s].
+    ratio : float
+        Initial ratio.
+    speed : float, optional
+        Initial speed (default: the configuration's ``D / T``).
+
+    Attributes
+    ----------
+    history : list of (ratio, speed, cost, success, wall_time_s)
+        Every solve made by the slider.
+    """
+
+    def __init__(
+        self,
+        solver: Any,
+        gaits: Sequence[Any] = (),
+        *,
+        ratio_range: tuple[float, float] = (0.5, 2.0),
+        speed_range: tuple[float, float] = (0.4, 1.2),
+        ratio: float = 1.0,
+        speed: float | None = None,
+    ) -> None:
+        from .params import Params
+
+        self.solver = solver
+        self.step_length = float(solver.config.step.step_length)
+        self.ratio_range = (float(ratio_range[0]), float(ratio_range[1]))
+        self.speed_range = (float(speed_range[0]), float(speed_range[1]))
+        for name, (lo, hi) in (("ratio_range", self.ratio_range), ("speed_range", self.speed_range)):
+            if not 0 < lo < hi:
+                raise ValueError(f"{name} must satisfy 0 < lo < hi, got {(lo, hi)!r}")
+        self.ratio = float(ratio)
+        self.speed = float(speed if speed is not None else solver.config.step.speed)
+        self._known: dict[tuple[float, float], Any] = {}
+        for g in gaits:
+            if g.success:
+                self._known[(round(Params.from_vector(g.p).ratio, 6), round(g.step_length / g.duration, 6))] = g
+        self.history: list[tuple[float, float, float, bool, float]] = []
+
+    def nearest(self, ratio: float, speed: float) -> Any | None:
+        """The known solution closest to ``(ratio, speed)``, or ``None``."""
+        if not self._known:
+            return None
+        dr = self.ratio_range[1] - self.ratio_range[0]
+        dv = self.speed_range[1] - self.speed_range[0]
+        key = min(self._known, key=lambda k: ((k[0] - ratio) / dr) ** 2 + ((k[1] - speed) / dv) ** 2)
+        return self._known[key]
+
+    def solve(self, ratio: float, speed: float) -> Any:
+        """Optimal step at ``(ratio, speed)``, warm-started from the nearest known one.
+
+        Returns
+        -------
+        biped.gait.Gait
+        """
+        import time
+
+        from .steps import StepSpec
+
+        key = (round(float(ratio), 6), round(float(speed), 6))
+        if key in self._known:
+            return self._known[key]
+        step = StepSpec(self.step_length, self.step_length / float(speed))
+        t0 = time.perf_counter()
+        gait = self.solver.solve(float(ratio), self.nearest(ratio, speed), step=step)
+        wall = time.perf_counter() - t0
+        self.history.append((float(ratio), float(speed), float(gait.cost), bool(gait.success), wall))
+        if gait.success:
+            self._known[key] = gait
+        return gait
+
+    def widget(self) -> Any:
+        """The ipywidgets box: two sliders, a readout and the gait and torque pictures."""
+        import ipywidgets as w
+        import matplotlib.pyplot as plt
+
+        r_slider = w.FloatSlider(value=self.ratio, min=self.ratio_range[0], max=self.ratio_range[1], step=0.05,
+                                 description="l_t / l_f", continuous_update=False, readout_format=".2f")
+        v_slider = w.FloatSlider(value=self.speed, min=self.speed_range[0], max=self.speed_range[1], step=0.05,
+                                 description="speed [m/s]", continuous_update=False, readout_format=".2f")
+        readout = w.HTML()
+        out = w.Output()
+
+        def redraw(*_: Any) -> None:
+            gait = self.solve(r_slider.value, v_slider.value)
+            wall = self.history[-1][4] if self.history else 0.0
+            state = "converged" if gait.success else f"not converged ({gait.status})"
+            readout.value = (f"<code>cost ∫½Σu² dt = {gait.cost:.2f} N²m²s, {state}, "
+                             f"{gait.iterations} iterations, {1e3 * wall:.0f} ms</code>")
+            with out:
+                out.clear_output(wait=True)
+                fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4), gridspec_kw={"width_ratios": [1, 1.3]})
+                draw_gait(a1, gait, title=f"l_t/l_f = {r_slider.value:.2f}, v = {v_slider.value:.2f} m/s")
+                draw_torques(a2, gait, ylim=100.0)
+                fig.tight_layout()
+                plt.show()
+
+        r_slider.observe(redraw, names="value")
+        v_slider.observe(redraw, names="value")
+        redraw()
+        return w.VBox([w.HBox([r_slider, v_slider]), readout, out])

@@ -1,0 +1,88 @@
+"""Benchmark of the tibia/femur co-design: simultaneous solve and nested sweep.
+
+Run: ``.venv/bin/python bench/codesign.py [--points 25] [--preset kelly2017]``
+
+Prints one table: build times of the compiled problems, the simultaneous
+co-design solve (both scaling rules), and the sweep (points, wall time, time
+per point) cold (every ratio from the default guess) and warm (each ratio
+from its neighbour, up and down), sequential and with the two branches in two
+processes.  Targets (issue 5): simultaneous co-design <= 2 s; a 25-point
+warm-started sweep <= 10 s on the 2-core reference machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from biped.codesign import CodesignProblem, FixedRatioSolver, codesign, codesign_sweep
+from biped.sweep import ratio_grid, sweep
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--preset", default="kelly2017")
+    ap.add_argument("--points", type=int, default=25)
+    ap.add_argument("--no-parallel", action="store_true", help="skip the 2-process sweep")
+    args = ap.parse_args()
+    rows: list[tuple[str, str, str, str]] = []
+
+    def row(what: str, n: int | str, wall: float, per: float | str, note: str = "") -> None:
+        per_s = per if isinstance(per, str) else f"{per:.3f}"
+        rows.append((what, str(n), f"{wall:.3f}", per_s, note))
+
+    t0 = time.perf_counter()
+    fixed = {rule: FixedRatioSolver(args.preset, rule) for rule in ("segment", "leg")}
+    row("build fixed-ratio problem (shared by both rules)", 1, time.perf_counter() - t0, "")
+    for rule in ("segment", "leg"):
+        t0 = time.perf_counter()
+        problem = CodesignProblem(args.preset, rule)
+        row(f"build co-design problem ({rule})", 1, time.perf_counter() - t0, "")
+        nominal = fixed[rule].solve(1.0)
+        row(f"fixed ratio 1.0, cold ({rule})", 1, nominal.solve_time_s, nominal.solve_time_s,
+            f"{nominal.status}, {nominal.iterations} it")
+        res = codesign(args.preset, scaling=rule, fixed=nominal, problem=problem)
+        where = "interior" if res.bound is None else f"{res.bound} bound"
+        row(f"simultaneous co-design ({rule})", 1, res.solve_time_s, res.solve_time_s,
+            f"r*={res.ratio:.3f} {where}, {res.gait.status}, {res.gait.iterations} it")
+
+    grid = ratio_grid(0.5, 2.0, args.points)
+    rule = "leg"
+    solver = fixed[rule]
+    start = solver.solve(float(grid[0]))
+    # cold: every ratio from the default initial guess
+    t0 = time.perf_counter()
+    ok = 0
+    for r in grid:
+        ok += solver.solve(float(r)).success
+    wall = time.perf_counter() - t0
+    row(f"sweep cold, one branch ({rule})", args.points, wall, wall / args.points, f"{ok}/{args.points} converged")
+    # warm, one branch
+    t0 = time.perf_counter()
+    up = sweep(solver, grid, branches=("up",), warm_start=start, progress=False)
+    wall = time.perf_counter() - t0
+    row(f"sweep warm, up only ({rule})", args.points, wall, wall / args.points, f"{int(up.success.sum())}/{args.points} converged")
+    t0 = time.perf_counter()
+    both, _ = codesign_sweep(args.preset, ratios=grid, scaling=rule, solver=solver, warm_start=start, progress=False)
+    wall = time.perf_counter() - t0
+    row(f"sweep warm, up + down ({rule})", 2 * args.points, wall, wall / (2 * args.points),
+        f"min r={both.best_ratio:.3f}, {int(both.branches_differ.sum())} points where branches differ")
+    if not args.no_parallel:
+        t0 = time.perf_counter()
+        par, _ = codesign_sweep(args.preset, ratios=grid, scaling=rule, warm_start=start, progress=False, processes=2)
+        wall = time.perf_counter() - t0
+        row(f"sweep warm, up | down in 2 processes ({rule})", 2 * args.points, wall, wall / (2 * args.points),
+            "includes starting the workers and building the problem in each")
+
+    widths = [max(len(r[i]) for r in rows + [("what", "solves", "wall [s]", "per solve [s]", "note")]) for i in range(5)]
+    header = ("what", "solves", "wall [s]", "per solve [s]", "note")
+    print(" | ".join(h.ljust(w) for h, w in zip(header, widths)))
+    print("-+-".join("-" * w for w in widths))
+    for r in rows:
+        print(" | ".join(c.ljust(w) for c, w in zip(r, widths)))
+
+
+if __name__ == "__main__":
+    main()

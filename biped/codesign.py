@@ -1,0 +1,601 @@
+"""Co-design of the tibia/femur ratio: simultaneous (one NLP) and nested (a sweep).
+
+The walker's legs keep their length ``L = l_t + l_f`` (0.8 m for
+:meth:`biped.params.Params.default`); the design variable is the tibia/femur
+length ratio ``r = l_t / l_f``, so ``l_f = L / (1 + r)`` and
+``l_t = r L / (1 + r)``.  Masses, centres of mass and inertias follow one of
+two **scaling rules** (:data:`SCALINGS`, :meth:`biped.params.Params.with_ratio`):
+
+``"segment"``
+    each segment keeps its own mass per unit length (the seed's eq. 22).  In
+    :meth:`Params.default` the femur (17 kg/m) is about twice as dense as the
+    tibia (8 kg/m), so a shorter femur makes a lighter leg;
+``"leg"``
+    the leg's mass is fixed and shared out with one density.
+
+**Simultaneous** co-design (:func:`codesign`) makes ``r`` a decision
+variable of the step NLP of :mod:`biped.optimisation` (the 13 physical
+parameters become CasADi expressions of ``r``, through a
+:func:`biped.optimisation.ratio_design`), with bounds.  The result says
+whether the optimum is interior or sits on a bound: a bound-limited ratio
+is the bound's answer, not the walker's.
+
+**Nested** co-design (:func:`codesign_sweep`) solves the fixed-ratio problem
+on a grid with :func:`biped.sweep.sweep` (warm-started, up and down), using a
+:class:`FixedRatioSolver` that compiles the NLP once with the walker as an NLP
+parameter.
+
+Examples
+--------
+>>> check_ratio_bounds((0.5, 2.0))
+(0.5, 2.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .gait import Gait
+from .optimisation import OptimisationError, StepConfig, StepProblem, preset, ratio_design
+from .params import MASS_RULES, Params, lengths_from_ratio
+from .steps import StepSpec
+from .sweep import PointSolution, SweepResult, ratio_grid, refine_minimum, sweep
+
+__all__ = [
+    "DEFAULT_RATIO_BOUNDS",
+    "RATIO_LIMITS",
+    "SCALINGS",
+    "CodesignResult",
+    "CodesignProblem",
+    "FixedRatioSolver",
+    "check_ratio_bounds",
+    "codesign",
+    "codesign_sweep",
+    "bound_status",
+    "swing_leg_properties",
+]
+
+#: Default bounds of the tibia/femur ratio.
+DEFAULT_RATIO_BOUNDS: tuple[float, float] = (0.5, 2.0)
+#: Bounds must lie inside this range: beyond it one segment is shorter than
+#: a tenth of the other and the model stops being a leg.
+RATIO_LIMITS: tuple[float, float] = (0.1, 10.0)
+#: Mass scaling rules (:meth:`biped.params.Params.with_ratio`'s ``mass_rule``).
+SCALINGS: tuple[str, ...] = MASS_RULES
+
+#: A ratio closer than this fraction of the bound range to a bound is "at the bound".
+BOUND_TOL = 1e-3
+
+
+def check_ratio_bounds(bounds: Sequence[float]) -> tuple[float, float]:
+    """Validate ``(lo, hi)`` bounds of the tibia/femur ratio.
+
+    Parameters
+    ----------
+    bounds : sequence of two floats
+        ``RATIO_LIMITS[0] <= lo < hi <= RATIO_LIMITS[1]``.
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    ValueError
+        Naming the bad value.
+    """
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise ValueError(f"ratio bounds must be two numbers (lo, hi), got {bounds!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"ratio bounds must be finite, got {bounds!r}")
+    if not lo < hi:
+        raise ValueError(f"ratio bounds need lo < hi, got lo={lo!r}, hi={hi!r}")
+    if lo < RATIO_LIMITS[0] or hi > RATIO_LIMITS[1]:
+        raise ValueError(
+            f"ratio bounds must lie within {RATIO_LIMITS} (tibia/femur = l_t/l_f), got lo={lo!r}, hi={hi!r}"
+        )
+    return lo, hi
+
+
+def _check_scaling(scaling: str) -> str:
+    if scaling not in SCALINGS:
+        raise ValueError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
+    return scaling
+
+
+def _config(config: StepConfig | str, scaling: str, **changes: Any) -> StepConfig:
+    cfg = preset(config) if isinstance(config, str) else config
+    if not isinstance(cfg, StepConfig):
+        raise ValueError(f"config must be a StepConfig or a preset name, got {config!r}")
+    return cfg.with_(mass_rule=_check_scaling(scaling), **changes)
+
+
+def bound_status(ratio: float, bounds: Sequence[float], tol: float = BOUND_TOL) -> str | None:
+    """``"lower"`` or ``"upper"`` if ``ratio`` is on that bound, ``None`` if interior.
+
+    Parameters
+    ----------
+    ratio : float
+    bounds : (float, float)
+    tol : float
+        Fraction of ``hi - lo`` within which a ratio counts as on the bound.
+
+    Examples
+    --------
+    >>> bound_status(1.9999, (0.5, 2.0)), bound_status(1.2, (0.5, 2.0))
+    ('upper', None)
+    """
+    lo, hi = bounds
+    eps = tol * (hi - lo)
+    if ratio <= lo + eps:
+        return "lower"
+    if ratio >= hi - eps:
+        return "upper"
+    return None
+
+
+def swing_leg_properties(params: Params) -> dict[str, float]:
+    """The straight leg as a pendulum hanging from the hip.
+
+    With the knee straight the leg is one rigid body swinging about the hip;
+    its cost of swinging is set by its mass, the distance of its centre of
+    mass below the hip and its moment of inertia about the hip.
+
+    Parameters
+    ----------
+    params : Params
+
+    Returns
+    -------
+    dict
+        ``mass`` [kg]; ``com_below_hip`` [m]; ``inertia_hip`` (about the hip)
+        [kg m^2]; ``pendulum_frequency`` ``sqrt(m g d / I_hip)`` [rad/s].
+
+    Examples
+    --------
+    >>> props = swing_leg_properties(Params.default())
+    >>> round(props["mass"], 3), round(props["com_below_hip"], 4)
+    (10.0, 0.2798)
+    """
+    t, f = params.tibia, params.femur
+    d_f = f.length - f.com  # femur centre of mass below the hip (com is measured from the knee)
+    d_t = f.length + t.length - t.com  # tibia centre of mass below the hip (com from the foot)
+    mass = t.mass + f.mass
+    d = (f.mass * d_f + t.mass * d_t) / mass
+    inertia = f.inertia + f.mass * d_f**2 + t.inertia + t.mass * d_t**2
+    return {
+        "mass": mass,
+        "com_below_hip": d,
+        "inertia_hip": inertia,
+        "pendulum_frequency": math.sqrt(mass * params.g * d / inertia),
+    }
+
+
+def _primal(gait: Gait) -> Gait:
+    """The gait without multipliers: a primal warm start from a *different* problem."""
+    return dataclasses.replace(gait, lam_x=None, lam_g=None)
+
+
+# ================================================================ fixed ratio
+class FixedRatioSolver:
+    """The fixed-ratio step problem, compiled once, solved for any ratio.
+
+    The walker is an NLP parameter of one :class:`~biped.optimisation.StepProblem`,
+    so a new ratio (or step) costs one IPOPT run, not a rebuild.  Calling the
+    object implements the :class:`biped.sweep.RatioSolver` protocol.
+
+    Parameters
+    ----------
+    config : StepConfig or str
+        Step problem (preset name or configuration).
+    scaling : {"segment", "leg"}
+        Mass scaling rule.
+    base : Params, optional
+        Nominal walker (default :meth:`Params.default`).
+    step : StepSpec, optional
+        The step to walk (default: the configuration's).
+    **changes
+        Further :class:`~biped.optimisation.StepConfig` fields (``nodes``, ``method``...).
+    """
+
+    def __init__(
+        self,
+        config: StepConfig | str = "kelly2017",
+        scaling: str = "segment",
+        base: Params | None = None,
+        step: StepSpec | None = None,
+        **changes: Any,
+    ) -> None:
+        self.config = _config(config, scaling, **changes)
+        self.scaling = scaling
+        self.base = Params.default() if base is None else base
+        self.step = step
+        # The walker is an NLP parameter, so one compiled problem serves both rules.
+        self.problem = _step_problem(self.config.with_(mass_rule="segment"), self.base)
+
+    def params(self, ratio: float) -> Params:
+        """The walker with tibia/femur ratio ``ratio`` under this solver's scaling rule."""
+        return self.base.with_ratio(ratio, mass_rule=self.scaling, inertia_rule=self.config.inertia_rule)
+
+    def solve(self, ratio: float, warm_start: Gait | None = None, *, step: StepSpec | None = None, check: bool = False) -> Gait:
+        """Optimal step of the walker with tibia/femur ratio ``ratio``.
+
+        A warm start is tried first as it is: a gait of this problem carries
+        its multipliers, and IPOPT's warm-start mode from a neighbouring
+        ratio's primal-dual solution takes a few iterations.  If that fails
+        it is retried as a primal guess only, and then from the cold default
+        guess; the best of the attempts is returned.
+
+        Parameters
+        ----------
+        ratio : float
+            ``l_t / l_f`` (> 0).
+        warm_start : Gait, optional
+        step : StepSpec, optional
+            Overrides the solver's step.
+        check : bool
+            Raise :class:`~biped.optimisation.OptimisationError` on failure.
+
+        Returns
+        -------
+        Gait
+            ``gait.stats["attempts"]`` counts the IPOPT runs and
+            ``gait.stats["attempt_time_s"]`` their total wall time.
+        """
+        step = step if step is not None else self.step
+        walker = self.params(ratio)
+        starts: list[Gait | None] = [None] if warm_start is None else [warm_start, _primal(warm_start), None]
+        tried: list[Gait] = []
+        t0 = time.perf_counter()
+        for start in starts:
+            gait = self.problem.solve(params=walker, step=step, warm_start=start, check=False)
+            tried.append(gait)
+            if gait.success:
+                break
+        good = [g for g in tried if g.success]
+        gait = good[-1] if good else min(tried, key=lambda g: g.cost if math.isfinite(g.cost) else math.inf)
+        gait.stats = {**gait.stats, "attempts": len(tried), "attempt_time_s": time.perf_counter() - t0}
+        if check and not gait.success:
+            raise OptimisationError(gait.status, gait.iterations, [], gait)
+        return gait
+
+    def __call__(self, ratio: float, warm: Any | None) -> PointSolution:
+        gait = self.solve(ratio, warm)
+        return PointSolution(float(ratio), float(gait.cost), bool(gait.success), warm=gait, data=gait)
+
+
+def _ratio_solver(config: StepConfig | str, scaling: str, base: Params | None, step: StepSpec | None,
+                  changes: dict[str, Any]) -> FixedRatioSolver:
+    return FixedRatioSolver(config, scaling, base, step, **changes)
+
+
+# Compiled problems are cached: building the NLP and IPOPT's interface takes seconds.
+@functools.lru_cache(maxsize=8)
+def _step_problem(config: StepConfig, base: Params) -> StepProblem:
+    return StepProblem(config, params=base)
+
+
+@functools.lru_cache(maxsize=8)
+def _codesign_problem(config: StepConfig, base: Params, bounds: tuple[float, float], initial: float) -> StepProblem:
+    design = ratio_design(base, lower=bounds[0], upper=bounds[1], initial=initial, mass_rule=config.mass_rule,
+                          inertia_rule=config.inertia_rule)
+    return StepProblem(config, params=base, design=design)
+
+
+# =============================================================== simultaneous
+class CodesignProblem:
+    """The step NLP with the tibia/femur ratio as an extra decision variable.
+
+    Parameters
+    ----------
+    config : StepConfig or str
+    scaling : {"segment", "leg"}
+    ratio_bounds : (float, float)
+        Bounds of the ratio (:func:`check_ratio_bounds`).
+    base : Params, optional
+        Nominal walker; its leg length is kept.
+    **changes
+        Further :class:`~biped.optimisation.StepConfig` fields.
+    """
+
+    def __init__(
+        self,
+        config: StepConfig | str = "kelly2017",
+        scaling: str = "segment",
+        ratio_bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS,
+        base: Params | None = None,
+        **changes: Any,
+    ) -> None:
+        self.config = _config(config, scaling, **changes)
+        self.scaling = scaling
+        self.ratio_bounds = check_ratio_bounds(ratio_bounds)
+        self.base = Params.default() if base is None else base
+        lo, hi = self.ratio_bounds
+        r0 = min(max(self.base.ratio, lo), hi)
+        self.problem = _codesign_problem(self.config, self.base, self.ratio_bounds, r0)
+        self.design = self.problem.design
+
+
+    def solve(self, warm_start: Gait | None = None, initial_ratio: float | None = None, *,
+              step: StepSpec | None = None) -> Gait:
+        """Solve for trajectory and ratio together.
+
+        Parameters
+        ----------
+        warm_start : Gait, optional
+            Primal initial guess (e.g. the fixed-ratio optimum).
+        initial_ratio : float, optional
+            Initial value of the ratio (default: the warm start's ratio, or the
+            nominal ratio clipped to the bounds).
+        step : StepSpec, optional
+
+        Returns
+        -------
+        Gait
+            ``gait.design["ratio"]`` is the optimal ratio.
+        """
+        lo, hi = self.ratio_bounds
+        if initial_ratio is None and warm_start is not None:
+            initial_ratio = Params.from_vector(warm_start.p).ratio
+        if initial_ratio is not None:
+            initial_ratio = float(min(max(initial_ratio, lo), hi))
+        warm = None
+        if warm_start is not None:
+            same_problem = warm_start.w is not None and len(warm_start.w) == self.problem.n_w and "ratio" in warm_start.design
+            # A co-design gait of this problem is reused with its multipliers; anything else is a primal guess.
+            warm = warm_start if same_problem else _primal(warm_start)
+            if initial_ratio is not None and not (same_problem and initial_ratio == warm_start.design["ratio"]):
+                warm = dataclasses.replace(_primal(warm), design={"ratio": initial_ratio})
+        init = None if initial_ratio is None else [initial_ratio]
+        return self.problem.solve(warm_start=warm, design_initial=init, step=step, check=False)
+
+
+@dataclass(frozen=True)
+class CodesignResult:
+    """Outcome of a simultaneous co-design, compared with the nominal walker.
+
+    Attributes
+    ----------
+    preset : str
+    scaling : str
+        Mass scaling rule.
+    ratio_bounds : (float, float)
+    success : bool
+        Both the co-design and the fixed-ratio solve converged.
+    ratio : float
+        Optimal tibia/femur ratio ``l_t / l_f``.
+    bound : {"lower", "upper"} or None
+        Which bound the ratio sits on (``None``: interior optimum).
+    tibia_length, femur_length : float
+        Optimal segment lengths [m].
+    cost, cost_u2 : float
+        ``∫ ½ Σu² dt`` and ``∫ Σu² dt`` of the co-designed walker [N² m² s].
+    nominal_ratio : float
+    cost_fixed, cost_fixed_u2 : float
+        The same costs at the nominal ratio, same constraints.
+    reduction : float
+        ``1 - cost / cost_fixed`` (fraction).
+    gait, gait_fixed : Gait
+    solve_time_s : float
+        Wall time of the co-design IPOPT run [s].
+    """
+
+    preset: str
+    scaling: str
+    ratio_bounds: tuple[float, float]
+    success: bool
+    ratio: float
+    bound: str | None
+    tibia_length: float
+    femur_length: float
+    cost: float
+    cost_u2: float
+    nominal_ratio: float
+    cost_fixed: float
+    cost_fixed_u2: float
+    reduction: float
+    gait: Gait = dataclasses.field(repr=False)
+    gait_fixed: Gait = dataclasses.field(repr=False)
+    solve_time_s: float = 0.0
+
+    @property
+    def at_bound(self) -> bool:
+        """Whether the optimal ratio is on a bound (then it is the bound's answer)."""
+        return self.bound is not None
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready dict (the output of ``biped codesign --json``)."""
+        return {
+            "preset": self.preset,
+            "scaling": self.scaling,
+            "ratio_bounds": list(self.ratio_bounds),
+            "success": bool(self.success),
+            "status": self.gait.status,
+            "ratio": float(self.ratio),
+            "at_bound": self.at_bound,
+            "bound": self.bound,
+            "femur_length": float(self.femur_length),
+            "tibia_length": float(self.tibia_length),
+            "cost": float(self.cost),
+            "cost_u2": float(self.cost_u2),
+            "nominal_ratio": float(self.nominal_ratio),
+            "cost_fixed": float(self.cost_fixed),
+            "cost_fixed_u2": float(self.cost_fixed_u2),
+            "reduction": float(self.reduction),
+            "iterations": int(self.gait.iterations),
+            "solve_time_s": float(self.solve_time_s),
+        }
+
+    def describe(self) -> str:
+        """One line for the book: ratio, where it is, lengths, cost and reduction."""
+        where = "interior optimum" if self.bound is None else f"on the {self.bound} bound {self.ratio_bounds[self.bound == 'upper']:.2f}"
+        return (f"{self.scaling:7s} r* = {self.ratio:.3f} ({where}); l_t = {self.tibia_length:.3f} m, "
+                f"l_f = {self.femur_length:.3f} m; cost {self.cost:.2f} vs {self.cost_fixed:.2f} at r = "
+                f"{self.nominal_ratio:.2f} ({100 * self.reduction:.1f} % lower)")
+
+
+def codesign(
+    config: StepConfig | str = "kelly2017",
+    *,
+    ratio_bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS,
+    scaling: str = "segment",
+    base: Params | None = None,
+    step: StepSpec | None = None,
+    fixed: Gait | None = None,
+    problem: CodesignProblem | None = None,
+    starts: Sequence[float] = (),
+    **changes: Any,
+) -> CodesignResult:
+    """Simultaneous co-design of the tibia/femur ratio, compared with the nominal ratio.
+
+    First the fixed-ratio problem is solved at the nominal ratio (``fixed``,
+    if given, is used instead); the co-design NLP then starts from that
+    solution (and from each ratio of ``starts``) and the best converged
+    result is kept.
+
+    Parameters
+    ----------
+    config : StepConfig or str
+        The step problem (preset name, e.g. ``"kelly2017"``, or a configuration).
+    ratio_bounds : (float, float)
+        Bounds of the ratio ``l_t / l_f``.
+    scaling : {"segment", "leg"}
+        Mass scaling rule.
+    base : Params, optional
+        Nominal walker (its ratio is the reference; default :meth:`Params.default`).
+    step : StepSpec, optional
+    fixed : Gait, optional
+        An already solved nominal-ratio gait for the same problem.
+    problem : CodesignProblem, optional
+        A compiled co-design problem to reuse.
+    starts : sequence of float
+        Further initial ratios (multi-start; each warm-started from the nominal gait).
+    **changes
+        Further :class:`~biped.optimisation.StepConfig` fields.
+
+    Returns
+    -------
+    CodesignResult
+
+    Raises
+    ------
+    ValueError
+        For bad bounds, an unknown scaling rule or preset.
+    """
+    bounds = check_ratio_bounds(ratio_bounds)
+    _check_scaling(scaling)
+    base = Params.default() if base is None else base
+    if problem is None:
+        problem = CodesignProblem(config, scaling, bounds, base, **changes)
+    elif problem.scaling != scaling or problem.ratio_bounds != bounds:
+        raise ValueError("the given CodesignProblem has other scaling or bounds")
+    if fixed is None:
+        fixed = FixedRatioSolver(problem.config, scaling, base, step).solve(base.ratio)
+    t0 = time.perf_counter()
+    candidates = [problem.solve(fixed, step=step)]
+    for r0 in starts:
+        candidates.append(problem.solve(fixed, initial_ratio=float(r0), step=step))
+    wall = time.perf_counter() - t0
+    good = [g for g in candidates if g.success]
+    gait = min(good, key=lambda g: g.cost) if good else candidates[0]
+    # IPOPT relaxes bounds by ~1e-8 (bound_relax_factor); report the ratio inside them.
+    r = min(max(float(gait.design["ratio"]), bounds[0]), bounds[1])
+    l_t, l_f = lengths_from_ratio(base.leg_length, r)
+    return CodesignResult(
+        preset=problem.config.name,
+        scaling=scaling,
+        ratio_bounds=bounds,
+        success=bool(gait.success and fixed.success),
+        ratio=r,
+        bound=bound_status(r, bounds),
+        tibia_length=float(l_t),
+        femur_length=float(l_f),
+        cost=float(gait.cost),
+        cost_u2=float(gait.cost_u2),
+        nominal_ratio=float(base.ratio),
+        cost_fixed=float(fixed.cost),
+        cost_fixed_u2=float(fixed.cost_u2),
+        reduction=float(1.0 - gait.cost / fixed.cost),
+        gait=gait,
+        gait_fixed=fixed,
+        solve_time_s=wall,
+    )
+
+
+# ===================================================================== nested
+def codesign_sweep(
+    config: StepConfig | str = "kelly2017",
+    *,
+    ratios: Sequence[float] | None = None,
+    ratio_bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS,
+    points: int = 25,
+    scaling: str = "segment",
+    base: Params | None = None,
+    step: StepSpec | None = None,
+    solver: FixedRatioSolver | None = None,
+    warm_start: Gait | None = None,
+    processes: int = 1,
+    progress: bool = True,
+    refine: bool = False,
+    **changes: Any,
+) -> tuple[SweepResult, PointSolution | None]:
+    """Nested co-design: the fixed-ratio optimum over a grid of ratios (up and down).
+
+    Parameters
+    ----------
+    config : StepConfig or str
+    ratios : array_like, optional
+        The grid; default ``points`` equally spaced ratios over ``ratio_bounds``.
+    ratio_bounds : (float, float)
+    points : int
+    scaling : {"segment", "leg"}
+    base : Params, optional
+    step : StepSpec, optional
+    solver : FixedRatioSolver, optional
+        A compiled fixed-ratio problem to reuse (``processes == 1``).
+    warm_start : Gait, optional
+        Warm start of each branch's first point.
+    processes : {1, 2}
+        Run the up and down branches in two processes.
+    progress : bool
+        tqdm progress bar.
+    refine : bool
+        Refine the grid minimum by a bounded scalar search
+        (:func:`biped.sweep.refine_minimum`).
+
+    Returns
+    -------
+    result : SweepResult
+    refined : PointSolution or None
+        The refined minimum (``refine=True``).
+    """
+    _check_scaling(scaling)
+    if ratios is None:
+        lo, hi = check_ratio_bounds(ratio_bounds)
+        ratios = ratio_grid(lo, hi, points)
+    else:
+        r = np.asarray(ratios, dtype=float)
+        if r.size:
+            check_ratio_bounds((float(np.min(r)), float(np.max(r))))
+    factory = None
+    if processes > 1:
+        cfg = _config(config, scaling, **changes)
+        factory = functools.partial(_ratio_solver, cfg, scaling, base, step, {})
+    elif solver is None:
+        solver = FixedRatioSolver(config, scaling, base, step, **changes)
+    result = sweep(solver, ratios, warm_start=warm_start, processes=processes, factory=factory, progress=progress)
+    refined = None
+    if refine:
+        if solver is None:
+            solver = FixedRatioSolver(config, scaling, base, step, **changes)
+        refined = refine_minimum(solver, result)
+    return result, refined
