@@ -6,6 +6,9 @@ from .params import Link, Params
 from .impact import casadi_heel_strike, heel_strike
 from .simulate import Walk, walk
 from .solver import Trajectory, simulate
+# Classes only: the functions ``codesign`` and ``sweep`` would shadow their modules.
+from .codesign import CodesignProblem, CodesignResult, FixedRatioSolver, codesign_sweep
+from .sweep import SweepResult
 
 __all__ = [
     "Model",
@@ -24,4 +27,9 @@ __all__ = [
     "casadi_heel_strike",
     "Walk",
     "walk",
+    "CodesignProblem",
+    "CodesignResult",
+    "FixedRatioSolver",
+    "codesign_sweep",
+    "SweepResult",
 ]

@@ -38,8 +38,75 @@ def add_info(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_info)
 
 
+def _ratio_options(p: argparse.ArgumentParser) -> None:
+    # Light imports only: building the parser must not import CasADi (``biped info`` stays fast);
+    # a bad preset name is reported by ``optimisation.preset`` as a ValueError.
+    from .params import MASS_RULES
+
+    p.add_argument("--preset", default="kelly2017",
+                   help="step problem of biped.optimisation.PRESETS, e.g. kelly2017, seed_c (default: kelly2017)")
+    p.add_argument("--ratio-bounds", nargs=2, type=float, metavar=("LO", "HI"), default=[0.5, 2.0],
+                   help="bounds of the tibia/femur ratio l_t/l_f (default: 0.5 2.0)")
+    p.add_argument("--scaling", default="segment", choices=MASS_RULES,
+                   help="mass scaling: 'segment' keeps each segment's density (seed eq. 22), 'leg' keeps the leg mass")
+    p.add_argument("--nodes", type=int, default=None, help="number of intervals (default: the preset's)")
+    p.add_argument("--method", default=None, help="transcription (default: the preset's)")
+
+
+def _config_changes(args: argparse.Namespace) -> dict:
+    return {k: v for k, v in (("nodes", args.nodes), ("method", args.method)) if v is not None}
+
+
+def _codesign(args: argparse.Namespace) -> int:
+    from .codesign import codesign
+
+    res = codesign(args.preset, ratio_bounds=args.ratio_bounds, scaling=args.scaling, **_config_changes(args))
+    if args.json:
+        print(json.dumps(res.summary()))
+    else:
+        print(res.describe())
+        if not res.success:
+            print(f"not converged: IPOPT status {res.gait.status!r} (fixed ratio: {res.gait_fixed.status!r})")
+    return 0 if res.success else 1
+
+
+def add_codesign(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("codesign", help="optimise the tibia/femur ratio together with the step (simultaneous)")
+    _ratio_options(p)
+    p.add_argument("--json", action="store_true", help="one-line JSON summary")
+    p.set_defaults(func=_codesign)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .codesign import codesign_sweep
+
+    if args.output is not None and not args.output.endswith((".csv", ".json")):
+        raise ValueError(f"--output must end in .csv or .json, got {args.output!r}")
+    if args.points < 2:
+        raise ValueError(f"--points must be >= 2, got {args.points}")
+    res, _ = codesign_sweep(args.preset, ratio_bounds=args.ratio_bounds, points=args.points, scaling=args.scaling,
+                            processes=args.processes, progress=not args.no_progress, **_config_changes(args))
+    if args.output is None:
+        print(res.to_csv(), end="")
+    elif args.output.endswith(".csv"):
+        res.to_csv(args.output)
+    else:
+        res.to_json(args.output)
+    return 0 if res.success.any() else 1
+
+
+def add_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="fixed-ratio optimum over a grid of tibia/femur ratios (nested co-design)")
+    _ratio_options(p)
+    p.add_argument("--points", type=int, default=25, help="grid points (default: %(default)s)")
+    p.add_argument("--processes", type=int, default=1, choices=(1, 2), help="2: sweep up and down in parallel")
+    p.add_argument("--output", "-o", default=None, help="file to write (.csv or .json); default: CSV on stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
+
+
 #: Registration functions of the sub-commands.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_info]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_info, add_codesign, add_sweep]
 
 
 def build_parser() -> argparse.ArgumentParser:
