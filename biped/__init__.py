@@ -9,6 +9,9 @@ from .solver import Trajectory, simulate
 # Classes only: the functions ``codesign`` and ``sweep`` would shadow their modules.
 from .codesign import CodesignProblem, CodesignResult, FixedRatioSolver, codesign_sweep
 from .sweep import SweepResult
+from .steps import StepSpec
+from .gait import Gait
+from .optimisation import Design, OptimisationError, StepConfig, StepProblem, optimise, preset, ratio_design
 
 __all__ = [
     "Model",
@@ -32,4 +35,13 @@ __all__ = [
     "FixedRatioSolver",
     "codesign_sweep",
     "SweepResult",
+    "StepSpec",
+    "Gait",
+    "Design",
+    "OptimisationError",
+    "StepConfig",
+    "StepProblem",
+    "optimise",
+    "preset",
+    "ratio_design",
 ]

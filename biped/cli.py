@@ -105,8 +105,76 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_sweep)
 
 
+def _optimise(args: argparse.Namespace) -> int:
+    from .gait import Gait, resimulate, save_gait_gif
+    from .optimisation import StepProblem, preset
+    from .steps import StepSpec
+
+    changes: dict = {}
+    for name in ("method", "nodes", "integrator", "substeps"):
+        if getattr(args, name) is not None:
+            changes[name] = getattr(args, name)
+    if args.passive is not None:
+        changes["passive"] = None if args.passive == "none" else args.passive
+    by_speed = args.speed is not None or args.frequency is not None
+    by_length = args.step_length is not None or args.duration is not None
+    if by_speed and by_length:
+        raise ValueError("give either --speed/--frequency or --step-length/--duration, not both")
+    cfg = preset(args.preset)
+    if by_speed:
+        if args.speed is None or args.frequency is None:
+            raise ValueError("--speed and --frequency go together")
+        changes["step"] = StepSpec.from_speed(args.speed, args.frequency, per=args.per)
+    elif by_length:
+        changes["step"] = StepSpec(
+            cfg.step.step_length if args.step_length is None else args.step_length,
+            cfg.step.duration if args.duration is None else args.duration,
+        )
+    cfg = cfg.with_(**changes) if changes else cfg
+    problem = StepProblem(cfg)
+    warm = Gait.load(args.warm_start) if args.warm_start else None
+    gait = problem.solve(ratio=args.ratio, warm_start=warm, check=False)
+    resimulate(gait)
+    out = gait.summary()
+    if not gait.success:  # name the constraints that are not met
+        P = problem.parameter_vector(ratio=args.ratio, step=cfg.step)
+        out["violations"] = [[n, v] for n, v in problem.violations(gait.w, P)]
+    if args.output:
+        gait.save(args.output)
+    if args.gif:
+        save_gait_gif(gait, args.gif)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key, value in out.items():
+            print(f"{key:>14}: {value}")
+    return 0 if gait.success else 1
+
+
+def add_optimise(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("optimise", help="optimise one walking step (CasADi + IPOPT)")
+    p.add_argument("--preset", default="kelly2017",
+                   help="kelly2017, seed_a, seed_b, seed_c or seed_periodic (default: kelly2017)")
+    p.add_argument("--speed", type=float, default=None, help="walking speed [m/s] (with --frequency)")
+    p.add_argument("--frequency", type=float, default=None, help="step or stride frequency [Hz] (with --speed)")
+    p.add_argument("--per", default="step", choices=("step", "stride"), help="what --frequency counts (default: step)")
+    p.add_argument("--step-length", type=float, default=None, help="distance between the feet at heel strike [m]")
+    p.add_argument("--duration", type=float, default=None, help="step duration [s]")
+    p.add_argument("--ratio", type=float, default=None, help="tibia/femur length ratio (Params.with_ratio)")
+    p.add_argument("--method", default=None, help="multiple_shooting, trapezoidal or hermite_simpson")
+    p.add_argument("--nodes", type=int, default=None, help="number of intervals")
+    p.add_argument("--integrator", default=None, help="multiple shooting: rk4 or rk3")
+    p.add_argument("--substeps", type=int, default=None, help="multiple shooting: RK steps per interval")
+    p.add_argument("--passive", default=None, help="passive joint name, or 'none' (default: the preset's)")
+    p.add_argument("--warm-start", default=None, help="a saved gait (.npz or .json) to start from")
+    p.add_argument("--output", "-o", default=None, help="save the gait (.npz or .json)")
+    p.add_argument("--gif", default=None, help="write an animation of the step (.gif)")
+    p.add_argument("--json", action="store_true", help="one-line JSON summary")
+    p.set_defaults(func=_optimise)
+
+
 #: Registration functions of the sub-commands.
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_info, add_codesign, add_sweep]
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_info, add_codesign, add_sweep, add_optimise]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Gait", "resimulate", "GAIT_FORMAT"]
+__all__ = ["Gait", "resimulate", "GAIT_FORMAT", "plot_sequence", "plot_torques", "save_gait_gif"]
 
 #: Version tag written into saved files.
 GAIT_FORMAT = "biped-gait-1"
@@ -269,3 +269,105 @@ def resimulate(gait: Gait, *, rtol: float = 1e-10, atol: float = 1e-10) -> tuple
         err = float(np.max(np.abs(traj.x[-1] - gait.x[-1])))
     gait.resim_error = err
     return traj, err
+
+
+# ------------------------------------------------------------------ drawing
+def _model(gait: Gait) -> Any:
+    from .dynamics import Model
+    from .params import Params
+
+    return Model(Params.from_vector(gait.p), passive=gait.passive)
+
+
+def plot_sequence(ax: Any, gait: Gait, frames: int = 7, spacing: float | None = None) -> None:
+    """Stick figures of the step at ``frames`` evenly spaced nodes, drawn side by side.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    gait : Gait
+    frames : int
+        Number of figures (>= 2).
+    spacing : float, optional
+        Horizontal offset between figures [m]; by default each figure is
+        drawn where it is (stance foot at the origin), faded from early to late.
+    """
+    from .plotting import draw_walker
+
+    if frames < 2:
+        raise ValueError(f"frames must be >= 2, got {frames!r}")
+    model = _model(gait)
+    idx = np.unique(np.linspace(0, gait.nodes, frames).round().astype(int))
+    for j, k in enumerate(idx):
+        origin = 0.0 if spacing is None else j * spacing
+        alpha = 1.0 if spacing is not None else 0.25 + 0.75 * j / (len(idx) - 1)
+        draw_walker(ax, model, gait.x[k, :5], origin=origin, show_coms=False, alpha=alpha)
+    foot = np.array(model.points(gait.x[:, :5])["swing_foot"])
+    if spacing is None:
+        ax.plot(foot[:, 0], foot[:, 1], ":", color="tab:red", lw=1)
+
+
+def plot_torques(ax: Any, gait: Gait, samples: int = 201) -> None:
+    """The joint torques of the step against time, interpolated as the transcription assumed.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    gait : Gait
+    samples : int
+        Time samples of the curves.
+    """
+    from .kinematics import JOINTS
+
+    t = np.linspace(gait.t[0], gait.t[-1], samples)
+    u = gait.control(t)
+    for j, i in enumerate(gait.actuated):
+        ax.plot(t, u[:, j], label=JOINTS[i].replace("_", " "))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("torque [N m]")
+    ax.legend(fontsize=8)
+
+
+def save_gait_gif(gait: Gait, path: str | Path, fps: int = 20, frames: int = 40) -> Path:
+    """Write an animation of the step as a GIF (Pillow).
+
+    Parameters
+    ----------
+    gait : Gait
+    path : str or Path
+        Output file, ending in ``.gif``.
+    fps, frames : int
+        Playback rate and number of frames.
+
+    Returns
+    -------
+    Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    from .plotting import draw_walker, save_gif
+
+    path = Path(path)
+    if path.suffix != ".gif":
+        raise ValueError(f"--gif file must end in .gif, got {str(path)!r}")
+    model = _model(gait)
+    P = np.stack(list(model.points(gait.x[:, :5]).values()), axis=1)
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=80)
+    times = np.linspace(gait.t[0], gait.t[-1], frames)
+    states = np.column_stack([np.interp(times, gait.t, gait.x[:, i]) for i in range(5)])
+
+    def update(i: int) -> list[Any]:
+        ax.clear()
+        ax.set_xlim(P[:, :, 0].min() - 0.15, P[:, :, 0].max() + 0.15)
+        ax.set_ylim(-0.05, P[:, :, 1].max() + 0.1)
+        ax.set_title(f"t = {times[i]:.2f} s")
+        return draw_walker(ax, model, states[i], show_coms=False)
+
+    anim = FuncAnimation(fig, update, frames=frames, interval=1000.0 / fps)
+    out = save_gif(anim, path, fps=fps)
+    plt.close(fig)
+    return out

@@ -240,13 +240,13 @@ PRESETS: dict[str, StepConfig] = {
         ),
     ),
     "seed_a": StepConfig(name="seed_a", step=danion_step(), passive="stance_hip",
-                         method="multiple_shooting", constraints=("boundary_states",)),
+                         constraints=("boundary_states",)),
     "seed_b": StepConfig(name="seed_b", step=danion_step(), passive="stance_hip",
-                         method="multiple_shooting", constraints=_SEED_B),
+                         constraints=_SEED_B),
     "seed_c": StepConfig(name="seed_c", step=danion_step(), passive="stance_hip",
-                         method="multiple_shooting", constraints=_SEED_C),
+                         constraints=_SEED_C),
     "seed_periodic": StepConfig(name="seed_periodic", step=danion_step(), passive="stance_hip",
-                                method="multiple_shooting", constraints=_SEED_C + ("periodic",)),
+                                constraints=_SEED_C + ("periodic",)),
 }
 
 
