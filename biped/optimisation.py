@@ -70,6 +70,7 @@ __all__ = [
     "preset",
     "optimise",
     "initial_posture",
+    "compare_methods",
 ]
 
 #: Transcriptions accepted by :class:`StepConfig`.
@@ -1011,3 +1012,51 @@ def optimise(
         cfg = cfg.with_(**changes)
     problem = StepProblem(cfg, params=params, design=design)
     return problem.solve(ratio=ratio, warm_start=warm_start, check=check)
+
+
+def compare_methods(
+    config: StepConfig | str,
+    cases: Sequence[tuple[str, int]],
+    *,
+    warm_ratio: float | None = 1.05,
+) -> list[dict[str, Any]]:
+    """Solve one problem by several transcriptions and node counts; one row per case.
+
+    For each ``(method, nodes)`` the problem is built, solved from the default
+    cold start, re-simulated open-loop (:func:`biped.gait.resimulate`) and, if
+    ``warm_ratio`` is given, solved again for the walker with that
+    tibia/femur ratio starting from the cold solution (the situation of a
+    slider or a sweep over ratios).
+
+    Parameters
+    ----------
+    config : StepConfig or str
+    cases : sequence of (str, int)
+        Method and number of intervals.
+    warm_ratio : float or None
+
+    Returns
+    -------
+    list of dict
+        Keys ``method, nodes, build_s, status, cost, cost_u2, iterations,
+        wall_s, max_defect, resim_error`` and, with a warm start,
+        ``warm_iterations, warm_wall_s, warm_status``.
+    """
+    from .gait import resimulate
+
+    cfg = preset(config) if isinstance(config, str) else config
+    rows: list[dict[str, Any]] = []
+    for method, nodes in cases:
+        problem = StepProblem(cfg.with_(method=method, nodes=nodes))
+        gait = problem.solve(check=False)
+        _, err = resimulate(gait)
+        row: dict[str, Any] = {
+            "method": method, "nodes": nodes, "build_s": problem.build_time_s, "status": gait.status,
+            "cost": gait.cost, "cost_u2": gait.cost_u2, "iterations": gait.iterations,
+            "wall_s": gait.solve_time_s, "max_defect": gait.max_defect, "resim_error": err,
+        }
+        if warm_ratio is not None:
+            warm = problem.solve(ratio=warm_ratio, warm_start=gait, check=False)
+            row.update(warm_iterations=warm.iterations, warm_wall_s=warm.solve_time_s, warm_status=warm.status)
+        rows.append(row)
+    return rows
