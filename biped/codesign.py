@@ -60,6 +60,8 @@ __all__ = [
     "codesign_sweep",
     "bound_status",
     "swing_leg_properties",
+    "cost_by_joint",
+    "gait_features",
 ]
 
 #: Default bounds of the tibia/femur ratio.
@@ -177,6 +179,61 @@ def swing_leg_properties(params: Params) -> dict[str, float]:
         "com_below_hip": d,
         "inertia_hip": inertia,
         "pendulum_frequency": math.sqrt(mass * params.g * d / inertia),
+    }
+
+
+def cost_by_joint(gait: Gait, samples: int = 2001) -> dict[str, float]:
+    """Split ``∫ ½ Σu² dt`` by joint: ``∫ ½ τ_j² dt`` for each actuated joint.
+
+    The torques are sampled from the gait's own interpolation
+    (:meth:`biped.gait.Gait.torques`) and integrated by the trapezoidal rule,
+    so the parts add up to the transcription's cost up to its quadrature
+    error.
+
+    Parameters
+    ----------
+    gait : Gait
+    samples : int
+        Number of time samples.
+
+    Returns
+    -------
+    dict of joint name -> float [N² m² s]
+    """
+    from .kinematics import JOINTS
+
+    t = np.linspace(0.0, gait.duration, int(samples))
+    tau = gait.torques(t)
+    return {JOINTS[j]: float(np.trapezoid(0.5 * tau[:, j] ** 2, t)) for j in gait.actuated}
+
+
+def gait_features(gait: Gait) -> dict[str, float]:
+    """A few numbers that describe how a gait uses the leg.
+
+    Parameters
+    ----------
+    gait : Gait
+
+    Returns
+    -------
+    dict
+        ``swing_lift_J``: range of the swing leg's potential energy over the
+        step (how much it is lifted) [J]; ``swing_knee_max_deg`` and
+        ``stance_knee_max_deg``: largest knee flexion
+        (:func:`biped.kinematics.knee_flexion`) [deg].
+    """
+    from .dynamics import Model
+    from .kinematics import knee_flexion
+
+    params = Params.from_vector(gait.p)
+    model = Model(params, passive=gait.passive)
+    G = model.coms(gait.x[:, :5])  # (N + 1, 5, 2): links in chain order, swing femur 3, swing tibia 4
+    potential = params.g * (params.femur.mass * G[:, 3, 1] + params.tibia.mass * G[:, 4, 1])
+    knees = np.array([knee_flexion(q) for q in gait.x[:, :5]], dtype=float)
+    return {
+        "swing_lift_J": float(np.ptp(potential)),
+        "swing_knee_max_deg": float(np.degrees(np.max(knees[:, 1]))),
+        "stance_knee_max_deg": float(np.degrees(np.max(knees[:, 0]))),
     }
 
 

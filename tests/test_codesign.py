@@ -279,3 +279,17 @@ def test_live_slider_rejects_bad_ranges(solvers):
 
     with pytest.raises(ValueError, match="ratio_range"):
         LiveCodesign(solvers["leg"], ratio_range=(2.0, 0.5))
+
+
+def test_cost_by_joint_adds_up_to_the_cost(results):
+    from biped.codesign import cost_by_joint, gait_features
+
+    for res in results.values():
+        for gait in (res.gait, res.gait_fixed):
+            parts = cost_by_joint(gait)
+            assert set(parts) == {"stance_knee", "stance_hip", "swing_hip", "swing_knee"}  # passive stance ankle
+            # Hermite-Simpson integrates u^2 (quartic on an interval) by Simpson's rule: not exact, but close
+            assert sum(parts.values()) == pytest.approx(gait.cost, rel=2e-3)
+            f = gait_features(gait)
+            assert f["swing_lift_J"] > 0
+            assert 0 <= f["stance_knee_max_deg"] < 180 and 0 <= f["swing_knee_max_deg"] < 180  # knee_human block
