@@ -21,6 +21,11 @@ parts:
     chapters:
       - file: book/solver
       - file: book/impact
+  - caption: Optimisation
+    numbered: true
+    chapters:
+      - file: book/optimisation
+      - file: book/codesign
   - caption: Reference
     numbered: true
     chapters:
