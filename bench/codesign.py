@@ -52,6 +52,10 @@ def main() -> None:
     rule = "leg"
     solver = fixed[rule]
     start = solver.solve(float(grid[0]))
+    # The first warm-started solve builds IPOPT's warm-start instance of the NLP; time it apart.
+    t0 = time.perf_counter()
+    solver.solve(float(grid[1]), start)
+    row(f"first warm solve ({rule}; builds the warm-start solver)", 1, time.perf_counter() - t0, "")
     # cold: every ratio from the default initial guess
     t0 = time.perf_counter()
     ok = 0
