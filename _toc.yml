@@ -24,7 +24,6 @@ parts:
   - caption: Optimisation
     numbered: true
     chapters:
-      - file: book/optimisation
       - file: book/codesign
   - caption: Reference
     numbered: true
