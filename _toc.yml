@@ -24,6 +24,7 @@ parts:
   - caption: Optimisation
     numbered: true
     chapters:
+      - file: book/optimisation
       - file: book/codesign
   - caption: Reference
     numbered: true
