@@ -452,6 +452,13 @@ class StepProblem:
         solve time are rejected.
     solver_options : dict, optional
         Extra ``nlpsol`` options (``{"ipopt.print_level": 5}`` ...).
+    expand : bool
+        Multiple shooting only (collocation is built in SX anyway): expand
+        the MX graph of mapped RK steps into one SX graph before solving.
+        Each iteration is then a little cheaper but building takes much
+        longer (the RK stages inline the symbolic inverse of the mass
+        matrix): for ``kelly2017`` with N = 10, build 1 s -> 6 s, solve
+        0.83 s -> 0.75 s on the 2-core test machine.  Off by default.
 
     Attributes
     ----------
@@ -473,8 +480,10 @@ class StepProblem:
         design: Design | None = None,
         *,
         solver_options: dict[str, Any] | None = None,
+        expand: bool = False,
     ) -> None:
         t0 = time.perf_counter()
+        self.expand = bool(expand)
         self.config = preset(config) if isinstance(config, str) else config
         if not isinstance(self.config, StepConfig):
             raise ValueError(f"config must be a StepConfig or a preset name, got {config!r}")
@@ -718,6 +727,8 @@ class StepProblem:
                 "ipopt.tol": self.config.tol,
                 "ipopt.max_iter": self.config.max_iter,
             }
+            if self.expand and self.config.method == "multiple_shooting":
+                opts["expand"] = True
             if warm:
                 opts.update({
                     "ipopt.warm_start_init_point": "yes",
