@@ -78,22 +78,22 @@ METHODS: tuple[str, ...] = ("multiple_shooting", "trapezoidal", "hermite_simpson
 #: Runge–Kutta schemes for multiple shooting.
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk3")
 
-#: Constraint blocks, in the order the chapter switches them on.
+#: Constraint blocks, in the order the chapter switches them on:
 #:
-#: ``boundary_states``      x(0), x(T) equal to given states (seed, case a)
-#: ``foot_boundary``        swing foot at (-D, 0) at t = 0 and (D, 0) at t = T
-#: ``hip_velocity_signs``   hip velocity: vx >= 0 at both ends, vy >= 0 at t = 0, vy <= 0 at t = T (seed)
-#: ``foot_velocity_signs``  swing foot leaves the ground upward (vy >= 0) and strikes it downward (vy <= 0)
-#: ``ground_clearance``     every joint and the trunk top at or above the ground at every node
-#: ``swing_foot_clearance`` the swing foot at or above the ground at every inner node
-#: ``foot_forward``         swing-foot velocity vx >= 0 at every node
-#: ``joint_limits``         hip flexion in ``hip_flexion``, knee flexion in ``knee_flexion`` (Hyodo et al.)
-#: ``knee_human``           knee flexion >= 0 (knee ahead of the hip-foot line)
-#: ``trunk``                absolute trunk angle within ``±trunk_limit``
-#: ``angle_bounds``         every absolute link angle within ``±angle_limit``
-#: ``rate_bounds``          every absolute angular rate within ``±rate_limit``
-#: ``torque_bounds``        every input within ``±torque_limit``
-#: ``periodic``             x(0) = Δ(x(T)), the heel-strike map (a periodic gait)
+#: * ``boundary_states``: x(0) and x(T) equal to given states (the seed's first try)
+#: * ``foot_boundary``: swing foot at (-D, 0) at t = 0 and at (D, 0) at t = T
+#: * ``hip_velocity_signs``: hip vx >= 0 at both ends, vy >= 0 at t = 0 and vy <= 0 at t = T (seed)
+#: * ``foot_velocity_signs``: the swing foot leaves the ground upward and strikes it downward
+#: * ``ground_clearance``: every joint and the trunk top at or above the ground at every node
+#: * ``swing_foot_clearance``: the swing foot at or above the ground at every inner node
+#: * ``foot_forward``: swing-foot velocity vx >= 0 at every node
+#: * ``joint_limits``: hip flexion in ``hip_flexion``, knee flexion in ``knee_flexion`` (Hyodo et al.)
+#: * ``knee_human``: knee flexion >= 0 (knee ahead of the hip-foot line)
+#: * ``trunk``: absolute trunk angle within ``trunk_limit`` either way
+#: * ``angle_bounds``: every absolute link angle within ``angle_limit`` either way
+#: * ``rate_bounds``: every absolute angular rate within ``rate_limit`` either way
+#: * ``torque_bounds``: every input within ``torque_limit`` either way
+#: * ``periodic``: x(0) = Delta(x(T)) through the heel-strike map (a periodic gait)
 CONSTRAINTS: tuple[str, ...] = (
     "boundary_states",
     "foot_boundary",
@@ -217,19 +217,24 @@ class StepConfig:
 _SEED_B = ("foot_boundary", "hip_velocity_signs", "ground_clearance", "foot_forward")
 _SEED_C = _SEED_B + ("joint_limits", "trunk")
 
-#: Named problem configurations (use :func:`preset` to get one with changes).
+#: Named problem configurations (use :func:`preset` to get one with changes):
 #:
-#: ``kelly2017``      Kelly (SIAM Review 2017) / OptimTraj ``fiveLinkBiped``: point foot
-#:                    (passive stance ankle), D = 0.5 m, T = 0.7 s, |θ| <= π/2,
-#:                    |θdot| <= 10 rad/s, |u| <= 100 N m, human knees, periodic.
-#: ``seed_a``         the seed's first try: full boundary states, nothing else.
-#: ``seed_b``         the seed's second try: only the swing-foot end points with the
-#:                    hip-velocity signs, ground clearance, foot moving forward.
-#: ``seed_c``         the seed's final gait: ``seed_b`` plus Hyodo joint limits and trunk ±10°.
-#: ``seed_periodic``  ``seed_c`` made a real gait: periodic through the heel-strike map.
+#: * ``kelly2017``: Kelly (SIAM Review 2017) and OptimTraj's ``fiveLinkBiped``:
+#:   point foot (passive stance ankle), D = 0.5 m, T = 0.7 s, absolute angles
+#:   within pi/2 and rates within 10 rad/s either way, torques within 100 N m,
+#:   human knees, periodic.
+#: * ``seed_a``: the seed's first try, full boundary states and nothing else.
+#: * ``seed_b``: the seed's second try, only the swing-foot end points with the
+#:   hip-velocity signs, ground clearance and the foot moving forward.
+#: * ``seed_c``: the seed's final problem, ``seed_b`` plus Hyodo's joint limits
+#:   and the trunk within 10 degrees.
+#: * ``seed_periodic``: ``seed_c`` made a real gait, periodic through the
+#:   heel-strike map.
 #:
-#: The seed presets keep the seed's passive stance hip and use Danion's step read as
-#: a stride frequency (D = 0.609 m, T = 0.543 s, :func:`biped.steps.danion_step`).
+#: The seed presets keep the seed's passive stance hip and use Danion's step read
+#: as a stride frequency (D = 0.609 m, T = 0.543 s, :func:`biped.steps.danion_step`);
+#: they are solved by Hermite-Simpson collocation by default (the seed used
+#: multiple shooting, ``method="multiple_shooting"``).
 PRESETS: dict[str, StepConfig] = {
     "kelly2017": StepConfig(
         name="kelly2017",
