@@ -318,3 +318,30 @@ def test_cli_bad_input_exits_2(capsys, argv, word):
     assert main(["optimise", "--nodes", "4", *argv]) == 2
     assert word in capsys.readouterr().err
 
+
+
+def test_blocks_change_the_solution_when_they_bind():
+    # without ground clearance the seed's first try goes below the ground
+    a = StepProblem(preset("seed_a", nodes=10)).solve()
+    heights = _model(a).points(a.x[:, :5])
+    assert min(heights[k][:, 1].min() for k in ("stance_knee", "hip", "swing_knee", "swing_foot")) < -0.01
+    # a trunk limit tighter than the free optimum's trunk swing binds and costs effort
+    free = StepProblem(preset("kelly2017", nodes=8)).solve()
+    swing = float(np.abs(absolute_angles(free.x[:, :5])[:, 2]).max())
+    cfg = preset("kelly2017", nodes=8, constraints=preset("kelly2017").constraints + ("trunk",), trunk_limit=0.5 * swing)
+    tight = StepProblem(cfg).solve()
+    trunk = np.abs(absolute_angles(tight.x[:, :5])[:, 2]).max()
+    assert trunk == pytest.approx(0.5 * swing, abs=1e-6)
+    assert tight.cost > free.cost
+
+
+def test_tight_angle_and_rate_bounds_bind():
+    free = StepProblem(preset("kelly2017", nodes=8)).solve()
+    theta_max = float(np.abs(absolute_angles(free.x[:, :5])).max())
+    rate_max = float(np.abs(absolute_angles(free.x[:, 5:])).max())
+    tight = StepProblem(preset("kelly2017", nodes=8, angle_limit=0.9 * theta_max, rate_limit=0.8 * rate_max)).solve()
+    theta = np.abs(absolute_angles(tight.x[:, :5])).max()
+    rate = np.abs(absolute_angles(tight.x[:, 5:])).max()
+    assert theta <= 0.9 * theta_max + TOL and rate <= 0.8 * rate_max + TOL
+    assert theta >= 0.9 * theta_max - 1e-4 or rate >= 0.8 * rate_max - 1e-4  # at least one binds
+    assert tight.cost > free.cost
