@@ -346,11 +346,14 @@ class LiveCodesign:
         out = w.Output()
 
         def redraw(*_: Any) -> None:
+            n_before = len(self.history)
             gait = self.solve(r_slider.value, v_slider.value)
-            wall = self.history[-1][4] if self.history else 0.0
             state = "converged" if gait.success else f"not converged ({gait.status})"
-            readout.value = (f"<code>cost ∫½Σu² dt = {gait.cost:.2f} N²m²s, {state}, "
-                             f"{gait.iterations} iterations, {1e3 * wall:.0f} ms</code>")
+            if len(self.history) > n_before:
+                how = f"re-solved in {gait.iterations} iterations, {1e3 * self.history[-1][4]:.0f} ms"
+            else:
+                how = "already solved"
+            readout.value = f"<code>cost ∫½Σu² dt = {gait.cost:.2f} N²m²s, {state}, {how}</code>"
             with out:
                 out.clear_output(wait=True)
                 fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4), gridspec_kw={"width_ratios": [1, 1.3]})
