@@ -16,13 +16,20 @@ Transcriptions (:data:`METHODS`), on ``N`` intervals of length ``h = T/N``:
     states and inputs at the nodes, inputs linear in between;
     ``x_{k+1} - x_k = h/2 (f_k + f_{k+1})``.
 ``"hermite_simpson"``
-    states and inputs at the nodes plus inputs at the interval midpoints
-    (quadratic inputs), compressed form: the midpoint state is the cubic
-    Hermite interpolant ``x_m = (x_k + x_{k+1})/2 + h/8 (f_k - f_{k+1})`` and
-    ``x_{k+1} - x_k = h/6 (f_k + 4 f_m + f_{k+1})``.
+    states and inputs at the nodes plus states and inputs at the interval
+    midpoints (quadratic inputs), separated form: the midpoint state is the
+    cubic Hermite interpolant ``x_m = (x_k + x_{k+1})/2 + h/8 (f_k - f_{k+1})``
+    and ``x_{k+1} - x_k = h/6 (f_k + 4 f_m + f_{k+1})``.
 
-The NLP is written in CasADi ``SX`` (so every function call is inlined, the
-same as ``expand=True``) and solved by IPOPT through ``nlpsol``.  The
+Collocation writes the dynamics in inverse-dynamics form: the accelerations
+``a`` at every node (and midpoint) are unknowns, ``f = (dq, a)``, and
+``M(q) a + C(q, dq) = B u`` are constraints.  No symbolic inverse of ``M`` is
+needed, the interpolation and quadrature rows are linear, and every
+nonlinear row involves one point only, which keeps the derivatives small.
+Collocation NLPs are written directly in CasADi ``SX`` (every function call
+inlined, as ``expand=True`` would do); multiple shooting maps one RK step
+Function over the intervals in an ``MX`` graph.  IPOPT solves through
+``nlpsol``.  The
 physical parameter vector ``p`` (13 entries, :data:`biped.params.PARAM_NAMES`)
 is an NLP *parameter*, together with the step length and duration and the
 boundary states, so one compiled :class:`StepProblem` solves many walkers
@@ -854,6 +861,7 @@ class StepProblem:
             s_mid = (np.arange(N) + 0.5) / N
             self._put(w, "Um", gait.control(t_old(s_mid)))
             xm = np.column_stack([np.interp(s_mid, s_old, gait.x[:, i]) for i in range(10)])
+            xm[:, 5:] *= gait.t[-1] / T
             self._put(w, "Am", np.column_stack([np.interp(s_mid, s_nodes, np.gradient(X[:, 5 + i], T / N))
                                                 for i in range(5)]))
             self._put(w, "Xm", xm)
