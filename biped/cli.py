@@ -60,7 +60,8 @@ def _config_changes(args: argparse.Namespace) -> dict:
 def _codesign(args: argparse.Namespace) -> int:
     from .codesign import codesign
 
-    res = codesign(args.preset, ratio_bounds=args.ratio_bounds, scaling=args.scaling, **_config_changes(args))
+    res = codesign(args.preset, ratio_bounds=args.ratio_bounds, scaling=args.scaling, starts=args.starts,
+                   **_config_changes(args))
     if args.json:
         print(json.dumps(res.summary()))
     else:
@@ -73,6 +74,8 @@ def _codesign(args: argparse.Namespace) -> int:
 def add_codesign(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("codesign", help="optimise the tibia/femur ratio together with the step (simultaneous)")
     _ratio_options(p)
+    p.add_argument("--starts", nargs="+", type=float, default=[], metavar="R",
+                   help="further initial ratios (multi-start); the best local optimum is kept")
     p.add_argument("--json", action="store_true", help="one-line JSON summary")
     p.set_defaults(func=_codesign)
 

@@ -443,7 +443,10 @@ class CodesignResult:
         ``1 - cost / cost_fixed`` (fraction).
     gait, gait_fixed : Gait
     solve_time_s : float
-        Wall time of the co-design IPOPT run [s].
+        Wall time of the co-design IPOPT run(s) [s].
+    candidates : tuple of (start, ratio, cost, success)
+        One entry per start (the nominal ratio first, then ``starts``): the
+        local optimum each start reached.
     """
 
     preset: str
@@ -463,6 +466,7 @@ class CodesignResult:
     gait: Gait = dataclasses.field(repr=False)
     gait_fixed: Gait = dataclasses.field(repr=False)
     solve_time_s: float = 0.0
+    candidates: tuple[tuple[float, float, float, bool], ...] = ()
 
     @property
     def at_bound(self) -> bool:
@@ -490,6 +494,7 @@ class CodesignResult:
             "reduction": float(self.reduction),
             "iterations": int(self.gait.iterations),
             "solve_time_s": float(self.solve_time_s),
+            "starts": [{"start": a, "ratio": b, "cost": c, "success": d} for a, b, c, d in self.candidates],
         }
 
     def describe(self) -> str:
@@ -535,7 +540,10 @@ def codesign(
     problem : CodesignProblem, optional
         A compiled co-design problem to reuse.
     starts : sequence of float
-        Further initial ratios (multi-start; each warm-started from the nominal gait).
+        Further initial ratios (multi-start): for each, the fixed-ratio
+        problem is solved there and the co-design starts from that solution.
+        The simultaneous problem finds *a* local optimum; several starts
+        show whether there are others (:attr:`CodesignResult.candidates`).
     **changes
         Further :class:`~biped.optimisation.StepConfig` fields.
 
@@ -557,10 +565,18 @@ def codesign(
         raise ValueError("the given CodesignProblem has other scaling or bounds")
     if fixed is None:
         fixed = FixedRatioSolver(problem.config, scaling, base, step).solve(base.ratio)
+    start_ratios = [float(base.ratio)]
+    for r0 in starts:
+        r0 = float(r0)
+        if not bounds[0] <= r0 <= bounds[1]:
+            raise ValueError(f"start ratio {r0!r} is outside the ratio bounds {bounds}")
+        start_ratios.append(r0)
     t0 = time.perf_counter()
     candidates = [problem.solve(fixed, step=step)]
-    for r0 in starts:
-        candidates.append(problem.solve(fixed, initial_ratio=float(r0), step=step))
+    if len(start_ratios) > 1:
+        fixed_solver = FixedRatioSolver(problem.config, scaling, base, step)
+        for r0 in start_ratios[1:]:
+            candidates.append(problem.solve(fixed_solver.solve(r0, fixed), step=step))
     wall = time.perf_counter() - t0
     good = [g for g in candidates if g.success]
     gait = min(good, key=lambda g: g.cost) if good else candidates[0]
@@ -585,6 +601,10 @@ def codesign(
         gait=gait,
         gait_fixed=fixed,
         solve_time_s=wall,
+        candidates=tuple(
+            (r0, min(max(float(g.design["ratio"]), bounds[0]), bounds[1]), float(g.cost), bool(g.success))
+            for r0, g in zip(start_ratios, candidates)
+        ),
     )
 
 

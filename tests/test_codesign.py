@@ -293,3 +293,21 @@ def test_cost_by_joint_adds_up_to_the_cost(results):
             f = gait_features(gait)
             assert f["swing_lift_J"] > 0
             assert 0 <= f["stance_knee_max_deg"] < 180 and 0 <= f["swing_knee_max_deg"] < 180  # knee_human block
+
+
+def test_multistart_finds_a_second_local_optimum(solvers, results):
+    """Started low, the simultaneous problem stops in another local minimum; the best start is kept.
+
+    The lower candidate is checked to be a local minimum of the fixed-ratio
+    cost (independent solves on both sides), and worse than the nominal start's.
+    """
+    multi = codesign(PRESET, scaling="leg", nodes=NODES, fixed=results["leg"].gait_fixed, starts=(0.55,))
+    (r_nom, r1, c1, ok1), (r_low, r2, c2, ok2) = multi.candidates
+    assert ok1 and ok2 and r_nom == 1.0 and r_low == 0.55
+    assert multi.cost == min(c1, c2) and multi.ratio == (r1 if c1 <= c2 else r2)
+    assert r2 < r1 - 0.2 and c2 > c1  # a distinct, worse local optimum at a lower ratio
+    for r in (r2 - 0.03, r2 + 0.03):
+        g = solvers["leg"].solve(r)
+        assert g.success and g.cost > c2
+    with pytest.raises(ValueError, match="start ratio 3.0"):
+        codesign(PRESET, scaling="leg", nodes=NODES, fixed=results["leg"].gait_fixed, starts=(3.0,))
