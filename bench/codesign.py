@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 
 from biped.codesign import CodesignProblem, FixedRatioSolver, codesign, codesign_sweep
 from biped.sweep import ratio_grid, sweep

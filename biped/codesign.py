@@ -381,7 +381,6 @@ class CodesignProblem:
         self.problem = _codesign_problem(self.config, self.base, self.ratio_bounds, r0)
         self.design = self.problem.design
 
-
     def solve(self, warm_start: Gait | None = None, initial_ratio: float | None = None, *,
               step: StepSpec | None = None) -> Gait:
         """Solve for trajectory and ratio together.
@@ -413,7 +412,13 @@ class CodesignProblem:
             if initial_ratio is not None and not (same_problem and initial_ratio == warm_start.design["ratio"]):
                 warm = dataclasses.replace(_primal(warm), design={"ratio": initial_ratio})
         init = None if initial_ratio is None else [initial_ratio]
-        return self.problem.solve(warm_start=warm, design_initial=init, step=step, check=False)
+        gait = self.problem.solve(warm_start=warm, design_initial=init, step=step, check=False)
+        if not gait.success and warm is not None and warm.lam_g is not None:
+            # IPOPT's warm-start mode failed from this primal-dual point: retry from its primal part.
+            retry = self.problem.solve(warm_start=_primal(warm), design_initial=init, step=step, check=False)
+            if retry.success or retry.cost < gait.cost:
+                gait = retry
+        return gait
 
 
 @dataclass(frozen=True)

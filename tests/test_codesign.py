@@ -27,7 +27,6 @@ from biped.codesign import (
     codesign_sweep,
 )
 from biped.params import Params, ratio_param_vector
-from biped.sweep import refine_minimum
 
 PRESET = "kelly2017"
 NODES = 12
