@@ -52,14 +52,14 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [("kelly2017", "hermite_simpson", 25)] if args.quick else (
         [("kelly2017", m, n) for m, n in CASES] + [("seed_c", m, n) for m, n in CASES if n <= 25] + [("seed_periodic", "hermite_simpson", 25)])
     t0 = time.perf_counter()
-    head = f"{'preset':<10} {'method':<18} {'N':>3} {'build s':>8} {'cost':>12} {'iter':>5} {'cold s':>7} " \
+    head = f"{'preset':<13} {'method':<18} {'N':>3} {'build s':>8} {'cost':>12} {'iter':>5} {'cold s':>7} " \
            f"{'warm it':>7} {'warm s':>7} {'defect':>8} {'resim err':>9}  status"
     print(head)
     print("-" * len(head))
     ok = True
     for name, method, nodes in jobs:
         r = run(name, method, nodes, args.repeat)
-        print(f"{r['preset']:<10} {r['method']:<18} {r['N']:>3} {r['build_s']:>8.2f} {r['cost']:>12.4f} {r['iter']:>5} "
+        print(f"{r['preset']:<13} {r['method']:<18} {r['N']:>3} {r['build_s']:>8.2f} {r['cost']:>12.4f} {r['iter']:>5} "
               f"{r['cold_s']:>7.3f} {r['warm_iter']:>7} {r['warm_s']:>7.3f} {r['defect']:>8.1e} {r['resim']:>9.2e}  "
               f"{r['status']}", flush=True)
         if (name, method, nodes) == ("kelly2017", "hermite_simpson", 25):

@@ -840,8 +840,8 @@ class StepProblem:
     def _guess_from_gait(self, gait: Gait, P: np.ndarray) -> np.ndarray:
         """Interpolate a gait (any method, any N, any duration) onto this problem's grid."""
         N, nu, n_ctrl, n_mid, n_d = self._shape
-        if gait.n_u != nu:
-            raise ValueError(f"warm start has {gait.n_u} inputs, this problem {nu} (passive joint differs)")
+        # torques are reused only for the same actuated joints; otherwise only the states
+        same_inputs = tuple(gait.actuated) == tuple(self.model.actuated)
         T = P[14]
         s_nodes = np.linspace(0.0, 1.0, N + 1)
         s_old = gait.t / gait.t[-1]
@@ -856,10 +856,13 @@ class StepProblem:
             su = (np.arange(N) + 0.5) / N
         else:
             su = s_nodes
-        self._put(w, "U", gait.control(t_old(su)))
+        def inputs(s: np.ndarray) -> np.ndarray:
+            return gait.control(t_old(s)) if same_inputs else np.zeros((len(s), nu))
+
+        self._put(w, "U", inputs(su))
         if n_mid:
             s_mid = (np.arange(N) + 0.5) / N
-            self._put(w, "Um", gait.control(t_old(s_mid)))
+            self._put(w, "Um", inputs(s_mid))
             xm = np.column_stack([np.interp(s_mid, s_old, gait.x[:, i]) for i in range(10)])
             xm[:, 5:] *= gait.t[-1] / T
             self._put(w, "Am", np.column_stack([np.interp(s_mid, s_nodes, np.gradient(X[:, 5 + i], T / N))
