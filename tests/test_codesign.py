@@ -310,3 +310,14 @@ def test_multistart_finds_a_second_local_optimum(solvers, results):
         assert g.success and g.cost > c2
     with pytest.raises(ValueError, match="start ratio 3.0"):
         codesign(PRESET, scaling="leg", nodes=NODES, fixed=results["leg"].gait_fixed, starts=(3.0,))
+
+
+def test_parallel_sweep_with_the_real_solver_matches_sequential(solvers):
+    """processes=2: each branch in a spawned worker that builds its own solver (picklable factory)."""
+    grid = [0.9, 1.1, 1.3]
+    seq, _ = codesign_sweep(PRESET, ratios=grid, scaling="leg", solver=solvers["leg"], progress=False, nodes=NODES)
+    par, _ = codesign_sweep(PRESET, ratios=grid, scaling="leg", processes=2, progress=False, nodes=NODES)
+    assert seq.success.all() and par.success.all()
+    np.testing.assert_allclose(par.cost, seq.cost, rtol=1e-6)
+    # the gaits come back from the workers: a usable warm start
+    assert par.solution(1).data.success and par.solution(1).data.w is not None
