@@ -668,16 +668,12 @@ def codesign_sweep(
         r = np.asarray(ratios, dtype=float)
         if r.size:
             check_ratio_bounds((float(np.min(r)), float(np.max(r))))
+    if solver is None:
+        # Built here also for processes=2: forked workers then inherit the compiled problem (cached).
+        solver = FixedRatioSolver(config, scaling, base, step, **changes)
     factory = None
     if processes > 1:
-        cfg = _config(config, scaling, **changes)
-        factory = functools.partial(_ratio_solver, cfg, scaling, base, step, {})
-    elif solver is None:
-        solver = FixedRatioSolver(config, scaling, base, step, **changes)
+        factory = functools.partial(_ratio_solver, solver.config, scaling, solver.base, solver.step, {})
     result = sweep(solver, ratios, warm_start=warm_start, processes=processes, factory=factory, progress=progress)
-    refined = None
-    if refine:
-        if solver is None:
-            solver = FixedRatioSolver(config, scaling, base, step, **changes)
-        refined = refine_minimum(solver, result)
+    refined = refine_minimum(solver, result) if refine else None
     return result, refined

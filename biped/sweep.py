@@ -341,6 +341,7 @@ def sweep(
     factory: Callable[[], RatioSolver] | None = None,
     progress: bool = True,
     rtol: float = 1e-3,
+    start_method: str | None = None,
 ) -> SweepResult:
     """Solve the fixed-ratio problem over a grid, warm-started, up and down.
 
@@ -366,6 +367,11 @@ def sweep(
         Jupyter).
     rtol : float
         Relative cost difference for :attr:`SweepResult.branches_differ`.
+    start_method : {"fork", "spawn", "forkserver"}, optional
+        How the worker processes start (``processes == 2``).  Default:
+        ``"fork"`` where available (the workers inherit what the parent has
+        already compiled, e.g. a cached problem, so the factory is cheap),
+        else ``"spawn"``.
 
     Returns
     -------
@@ -395,6 +401,11 @@ def sweep(
         raise ValueError(f"processes must be 1 or 2 (one per branch), got {processes!r}")
     if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol >= 0):
         raise ValueError(f"rtol must be a finite number >= 0, got {rtol!r}")
+    methods = multiprocessing.get_all_start_methods()
+    if start_method is None:
+        start_method = "fork" if "fork" in methods else "spawn"
+    elif start_method not in methods:
+        raise ValueError(f"start_method must be one of {methods}, got {start_method!r}")
     results: dict[str, list[PointSolution]] = {}
     total = len(r) * len(names)
     bar = _progress_bar(total, progress, f"sweep {r[0]:.2f}..{r[-1]:.2f}")
@@ -409,7 +420,7 @@ def sweep(
         else:
             if factory is None:
                 raise ValueError("a parallel sweep (processes=2) needs a picklable factory")
-            ctx = multiprocessing.get_context("spawn")  # fresh interpreters: no forked CasADi state
+            ctx = multiprocessing.get_context(start_method)
             with ctx.Manager() as manager:
                 q = manager.Queue()
                 with ProcessPoolExecutor(max_workers=2, mp_context=ctx, initializer=_init_worker, initargs=(q,)) as pool:

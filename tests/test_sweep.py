@@ -162,3 +162,17 @@ def test_empty_sweep_result_has_no_best():
     with pytest.raises(ValueError, match="no point of the sweep converged"):
         res.best_index
     assert res.to_dict()["best"] == {}
+
+
+def test_bad_start_method():
+    with pytest.raises(ValueError, match="start_method"):
+        sweep(None, [0.5, 1.0], processes=2, factory=functools.partial(_make_quadratic, 0.9), progress=False,
+              start_method="teleport")
+
+
+def test_parallel_with_spawn_matches_sequential():
+    grid = ratio_grid(0.5, 2.0, 4)
+    seq = sweep(_Quadratic(0.9), grid, progress=False)
+    par = sweep(None, grid, progress=False, processes=2, factory=functools.partial(_make_quadratic, 0.9),
+                start_method="spawn")
+    np.testing.assert_array_equal(seq.cost, par.cost)
