@@ -77,7 +77,7 @@ def main() -> None:
         par, _ = codesign_sweep(args.preset, ratios=grid, scaling=rule, warm_start=start, progress=False, processes=2)
         wall = time.perf_counter() - t0
         row(f"sweep warm, up | down in 2 processes ({rule})", 2 * args.points, wall, wall / (2 * args.points),
-            "includes starting the workers and building the problem in each")
+            "forked workers inherit the compiled problem; each builds its warm-start solver")
 
     widths = [max(len(r[i]) for r in rows + [("what", "solves", "wall [s]", "per solve [s]", "note")]) for i in range(5)]
     header = ("what", "solves", "wall [s]", "per solve [s]", "note")
