@@ -74,6 +74,8 @@ SCALINGS: tuple[str, ...] = MASS_RULES
 
 #: A ratio closer than this fraction of the bound range to a bound is "at the bound".
 BOUND_TOL = 1e-3
+#: A nominal cost below this [N² m² s] counts as zero (a passive motion meets every constraint).
+ZERO_COST = 1e-8
 
 
 def check_ratio_bounds(bounds: Sequence[float]) -> tuple[float, float]:
@@ -445,7 +447,10 @@ class CodesignResult:
     cost_fixed, cost_fixed_u2 : float
         The same costs at the nominal ratio, same constraints.
     reduction : float
-        ``1 - cost / cost_fixed`` (fraction).
+        ``1 - cost / cost_fixed`` (fraction; negative if the nominal ratio
+        lies outside the bounds and beats them).  ``nan`` when the nominal
+        cost is zero (below :data:`ZERO_COST` N² m² s): then no ratio can
+        improve on it and the optimal ratio is not determined by the problem.
     gait, gait_fixed : Gait
     solve_time_s : float
         Wall time of the co-design IPOPT run(s) [s].
@@ -496,7 +501,7 @@ class CodesignResult:
             "nominal_ratio": float(self.nominal_ratio),
             "cost_fixed": float(self.cost_fixed),
             "cost_fixed_u2": float(self.cost_fixed_u2),
-            "reduction": float(self.reduction),
+            "reduction": None if math.isnan(self.reduction) else float(self.reduction),
             "iterations": int(self.gait.iterations),
             "solve_time_s": float(self.solve_time_s),
             "starts": [{"start": a, "ratio": b, "cost": c, "success": d} for a, b, c, d in self.candidates],
@@ -505,9 +510,15 @@ class CodesignResult:
     def describe(self) -> str:
         """One line for the book: ratio, where it is, lengths, cost and reduction."""
         where = "interior optimum" if self.bound is None else f"on the {self.bound} bound {self.ratio_bounds[self.bound == 'upper']:.2f}"
+        if math.isnan(self.reduction):
+            change = "zero cost: the ratio is not determined by this problem"
+        elif self.reduction >= 0:
+            change = f"{100 * self.reduction:.1f} % lower"
+        else:
+            change = f"{-100 * self.reduction:.1f} % higher: the nominal ratio is outside the bounds"
         return (f"{self.scaling:7s} r* = {self.ratio:.3f} ({where}); l_t = {self.tibia_length:.3f} m, "
                 f"l_f = {self.femur_length:.3f} m; cost {self.cost:.2f} vs {self.cost_fixed:.2f} at r = "
-                f"{self.nominal_ratio:.2f} ({100 * self.reduction:.1f} % lower)")
+                f"{self.nominal_ratio:.2f} ({change})")
 
 
 def codesign(
@@ -602,7 +613,7 @@ def codesign(
         nominal_ratio=float(base.ratio),
         cost_fixed=float(fixed.cost),
         cost_fixed_u2=float(fixed.cost_u2),
-        reduction=float(1.0 - gait.cost / fixed.cost),
+        reduction=float(1.0 - gait.cost / fixed.cost) if fixed.cost > ZERO_COST else math.nan,
         gait=gait,
         gait_fixed=fixed,
         solve_time_s=wall,

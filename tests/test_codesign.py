@@ -321,3 +321,15 @@ def test_parallel_sweep_with_the_real_solver_matches_sequential(solvers):
     np.testing.assert_allclose(par.cost, seq.cost, rtol=1e-6)
     # the gaits come back from the workers: a usable warm start
     assert par.solution(1).data.success and par.solution(1).data.w is not None
+
+
+def test_reduction_is_undefined_for_a_zero_cost_problem(results):
+    """A fake zero-cost nominal gait: no reduction can be claimed and the line says so."""
+    import dataclasses
+
+    res = results["leg"]
+    zero = dataclasses.replace(res, cost=0.0, cost_fixed=0.0, reduction=math.nan)
+    assert zero.summary()["reduction"] is None
+    assert "not determined" in zero.describe()
+    worse = dataclasses.replace(res, reduction=-0.05)
+    assert "5.0 % higher" in worse.describe()
