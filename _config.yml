@@ -46,8 +46,10 @@ bibtex_bibfiles:
   - book/references.bib
 
 repository:
-  url: https://github.com/biped-codesign/biped-codesign
-  path_to_book: .
+  url: https://github.com/biped-codesign/biped-codesign  # placeholder
+  # The book is the repository root. "" rather than "." keeps the launch
+  # links clean (".../tree/book/impact.ipynb", not ".../tree/./book/...").
+  path_to_book: ""
   branch: main
 
 launch_buttons:
