@@ -32,6 +32,7 @@ __all__ = [
     "PARAM_NAMES",
     "MASS_RULES",
     "INERTIA_RULES",
+    "RATIO_LIMITS",
     "ratio_param_vector",
     "lengths_from_ratio",
 ]
@@ -43,6 +44,10 @@ PARAM_NAMES: tuple[str, ...] = (
     "m_T", "l_T", "c_T", "I_T",
     "g",
 )
+
+#: Tibia/femur ratios accepted anywhere in the package: beyond them one segment
+#: is less than a tenth of the other, which no walker (and no leg) has.
+RATIO_LIMITS: tuple[float, float] = (0.1, 10.0)
 
 #: How segment masses follow a length change (see :meth:`Params.with_ratio`).
 MASS_RULES: tuple[str, ...] = ("segment", "leg")
@@ -209,8 +214,9 @@ class Params:
         Parameters
         ----------
         ratio : float
-            Tibia/femur length ratio ``l_t / l_f`` (> 0, finite).  Note the
-            seed's eq. 21 defines the inverse, femur/tibia.
+            Tibia/femur length ratio ``l_t / l_f``, finite and within
+            :data:`RATIO_LIMITS`.  Note the seed's eq. 21 defines the
+            inverse, femur/tibia.
         mass_rule : {"segment", "leg"}
         inertia_rule : {"scaled", "rod_end"}
 
@@ -221,7 +227,8 @@ class Params:
         Raises
         ------
         ValueError
-            If the ratio is not a finite positive number or a rule is unknown.
+            If the ratio is not a finite number within :data:`RATIO_LIMITS`
+            or a rule is unknown.
         """
         _check_ratio(ratio)
         p = ratio_param_vector(self, float(ratio), mass_rule=mass_rule, inertia_rule=inertia_rule)
@@ -242,6 +249,12 @@ def _check_ratio(ratio: Any) -> None:
     if value <= 0:
         raise ValueError(
             f"tibia/femur ratio must be > 0 (it is l_tibia / l_femur), got {ratio!r}"
+        )
+    lo, hi = RATIO_LIMITS
+    if not lo <= value <= hi:
+        raise ValueError(
+            f"tibia/femur ratio {ratio!r} is out of range: it must lie in [{lo}, {hi}] "
+            f"(beyond that one segment is less than a tenth of the other)"
         )
 
 
@@ -300,6 +313,8 @@ def ratio_param_vector(
         raise ValueError(f"mass_rule must be one of {MASS_RULES}, got {mass_rule!r}")
     if inertia_rule not in INERTIA_RULES:
         raise ValueError(f"inertia_rule must be one of {INERTIA_RULES}, got {inertia_rule!r}")
+    if isinstance(ratio, (int, float, np.floating, np.integer)):
+        _check_ratio(ratio)
     leg = base.leg_length
     l_t, l_f = lengths_from_ratio(leg, ratio)
     leg_mass = base.tibia.mass + base.femur.mass

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from biped.params import PARAM_NAMES, Link, Params, lengths_from_ratio, ratio_param_vector
+from biped.params import PARAM_NAMES, RATIO_LIMITS, Link, Params, lengths_from_ratio, ratio_param_vector
 
 
 def test_default_is_kelly_rabbit_walker():
@@ -71,6 +71,20 @@ def test_with_ratio_rejects_bad_input_naming_it(bad):
     with pytest.raises(ValueError, match="ratio") as info:
         Params.default().with_ratio(bad)
     assert repr(bad) in str(info.value)
+
+
+@pytest.mark.parametrize("bad", [0.05, 11.0, 1e6])
+def test_with_ratio_rejects_out_of_range(bad):
+    with pytest.raises(ValueError, match="out of range") as info:
+        Params.default().with_ratio(bad)
+    assert repr(bad) in str(info.value)
+    with pytest.raises(ValueError, match="out of range"):
+        ratio_param_vector(Params.default(), bad)
+
+
+def test_ratio_limits_are_accepted():
+    for r in RATIO_LIMITS:
+        assert Params.default().with_ratio(r).ratio == pytest.approx(r)
 
 
 def test_unknown_rules_rejected():
