@@ -15,10 +15,16 @@ with ``dq_e- = (dq-, 0, 0)`` because the old stance foot was at rest.
 Then the legs are relabelled, ``q+ = S q-`` and ``dq+ = S dq_e+[:5]``
 (:func:`biped.kinematics.leg_swap_matrix`).
 
-The seed report's eq. 15, ``M(q+) dq+ = M(q-) dq-``, conserves a momentum
-that is not conserved: it leaves out the impulse at the new stance foot, so
-that foot keeps moving after the "impact".  It is provided as
-:func:`seed_impact` for comparison.
+The seed report's eq. 15, ``M(q+) dq+ = M(q-) dq-``, equates the momenta of
+two different pinned models (old foot pinned before, new foot pinned after)
+and has no ground impulse in it.  Read as the seed uses it (the new stance
+foot pinned after the impact) the striking foot is at rest by construction;
+read in the pre-impact frame (old foot still pinned) it goes on moving
+(:func:`seed_striking_foot_velocity`).  The frame-independent defect is that
+its velocity jump needs generalized impulses that no ground force can supply:
+``D_e (dq_e+ - dq_e-)`` is not in the range of ``E^T``
+(:func:`seed_impulse_residual`), i.e. it needs impulsive joint torques.  It is
+provided as :func:`seed_impact` for comparison.
 """
 
 from __future__ import annotations
@@ -43,6 +49,9 @@ __all__ = [
     "energy_loss",
     "seed_striking_foot_velocity",
     "foot_velocities",
+    "impulse_residual",
+    "seed_extended_velocities",
+    "seed_impulse_residual",
 ]
 
 #: Largest swing-foot height [m] accepted as "on the ground" by :func:`heel_strike`.
@@ -283,12 +292,15 @@ def foot_velocities(model: Model, q: Any, dq_e: Any) -> dict[str, np.ndarray]:
 
 
 def seed_striking_foot_velocity(model: Model, x_minus: Any) -> np.ndarray:
-    """Velocity of the striking foot [m/s] just after the seed's eq. 15, in the pre-impact frame.
+    """Velocity of the striking foot [m/s] after the seed's eq. 15, *in the pre-impact frame*.
 
-    The seed's map keeps the old stance foot pinned (its rates ``S dq+``,
-    expressed in the old labels, are those of the pinned model), so the foot
-    that hits the ground goes on moving with ``E [S dq+; 0; 0]``.  The rigid
-    map gives exactly zero here.
+    Frame-dependent on purpose: the rates ``S dq+`` of the seed's map,
+    expressed in the old labels, are here read with the *old* stance foot
+    still pinned, so the foot that hits the ground moves with
+    ``E [S dq+; 0; 0]``.  The seed itself continues with the *new* foot
+    pinned, in which frame that foot is at rest by construction; the
+    frame-independent defect is measured by :func:`seed_impulse_residual`.
+    The rigid map gives zero in every frame.
 
     Returns
     -------
@@ -298,3 +310,89 @@ def seed_striking_foot_velocity(model: Model, x_minus: Any) -> np.ndarray:
     q = np.asarray(x_minus, dtype=float)[:5]
     dq_old_labels = _S @ x_plus[5:]
     return model.swing_foot_jacobian(q) @ np.concatenate([dq_old_labels, [0.0, 0.0]])
+
+
+def seed_extended_velocities(model: Model, x_minus: Any) -> np.ndarray:
+    """The seed's post-impact state in the old extended coordinates [rad/s, m/s].
+
+    The seed's ``(q+, dq+)`` has the new labels and the new stance foot (the
+    striking foot) pinned.  Undoing the relabelling gives the joint rates in
+    the old labels, ``S dq+`` (``S`` is its own inverse); the new stance foot
+    at rest, ``E dq_e+ = 0`` with ``dE/d(x_st, y_st) = I``, then fixes the
+    velocity of the old stance foot: ``v_st = -E_q S dq+``.
+
+    Parameters
+    ----------
+    model : Model
+    x_minus : array_like, shape (10,)
+
+    Returns
+    -------
+    ndarray, shape (7,)
+        ``(S dq+, v_st)``, comparable with ``dq_e- = (dq-, 0, 0)`` and with
+        the rigid map's :func:`impact_velocities`.
+    """
+    x_minus = np.asarray(x_minus, dtype=float)
+    q = x_minus[:5]
+    dq_old = _S @ seed_impact(model, x_minus)[5:]
+    E_q = model.swing_foot_jacobian(q)[:, :5]
+    return np.concatenate([dq_old, -E_q @ dq_old])
+
+
+def impulse_residual(model: Model, q: Any, dqe_minus: Any, dqe_plus: Any) -> tuple[float, np.ndarray]:
+    """How far a velocity jump is from one a ground impulse at the striking foot can cause.
+
+    An impulse ``F`` at the striking foot changes the extended momentum by
+    ``E^T F``; any other part of ``D_e (dq_e+ - dq_e-)`` would need impulsive
+    joint torques (or forces elsewhere).  This is the least-squares residual
+    ``min_F |D_e (dq_e+ - dq_e-) - E^T F|``.
+
+    Parameters
+    ----------
+    model : Model
+    q : array_like, shape (5,)
+        Configuration at impact (old labels).
+    dqe_minus, dqe_plus : array_like, shape (7,)
+        Extended rates before and after (old labels, same frame).
+
+    Returns
+    -------
+    residual : float
+        Norm of the residual (joint rows in N m s, foot rows in N s).
+    impulse : ndarray, shape (2,)
+        The best-fitting ground impulse ``F`` [N s].
+    """
+    q = np.asarray(q, dtype=float)
+    dqe_minus = np.asarray(dqe_minus, dtype=float)
+    dqe_plus = np.asarray(dqe_plus, dtype=float)
+    for name, v in (("dqe_minus", dqe_minus), ("dqe_plus", dqe_plus)):
+        if v.shape != (7,):
+            raise ValueError(f"{name} must have shape (7,), got {v.shape}")
+    jump = model.extended_mass_matrix(q) @ (dqe_plus - dqe_minus)
+    Et = model.swing_foot_jacobian(q).T
+    F, *_ = np.linalg.lstsq(Et, jump, rcond=None)
+    return float(np.linalg.norm(jump - Et @ F)), F
+
+
+def seed_impulse_residual(model: Model, x_minus: Any) -> float:
+    """Generalized impulse [N m s] of the seed's eq. 15 that no ground force can supply.
+
+    :func:`impulse_residual` of the seed's jump, with its post-impact state
+    expressed in the old extended coordinates (:func:`seed_extended_velocities`).
+    Frame-independent: zero for the rigid map (to rounding), positive for the
+    seed's map, whose jump needs impulsive joint torques.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from biped.dynamics import Model
+    >>> from biped.kinematics import relative_angles
+    >>> model = Model()
+    >>> x = np.concatenate([relative_angles([-0.25, -0.25, 0.05, 0.25, 0.25]), [-1.2, 0.0, 0.3, 0.8, 0.0]])
+    >>> bool(seed_impulse_residual(model, x) > 1.0)
+    True
+    """
+    x_minus = np.asarray(x_minus, dtype=float)
+    dqe_minus = np.concatenate([x_minus[5:], [0.0, 0.0]])
+    residual, _ = impulse_residual(model, x_minus[:5], dqe_minus, seed_extended_velocities(model, x_minus))
+    return residual

@@ -20,8 +20,11 @@ from biped.impact import (
     foot_velocities,
     heel_strike,
     impact_velocities,
+    impulse_residual,
     relabel,
+    seed_extended_velocities,
     seed_impact,
+    seed_impulse_residual,
     seed_striking_foot_velocity,
 )
 from biped.kinematics import relative_angles
@@ -198,14 +201,44 @@ def test_numpy_and_casadi_agree() -> None:
         np.testing.assert_allclose(np.asarray(ic).ravel(), impulse, atol=1e-9)
 
 
-def test_seed_map_leaves_the_striking_foot_moving() -> None:
+def test_seed_map_moves_the_striking_foot_in_the_pre_impact_frame() -> None:
+    # Frame-dependent: with the old stance foot kept pinned, the seed's rates move the striking foot;
+    # the rigid map stops it.
     speeds = []
     for model, x in CASES:
         speeds.append(np.linalg.norm(seed_striking_foot_velocity(model, x)))
-        x_rigid, _ = heel_strike(model, x)
         dqe, _ = impact_velocities(model, x[:5], x[5:])
         assert np.linalg.norm(foot_velocities(model, x[:5], dqe)["swing_foot"]) < 1e-10
     assert min(speeds) > 1e-3
+
+
+def test_seed_extended_velocities_are_the_seed_state_with_the_new_foot_pinned() -> None:
+    # Undoing the relabelling and pinning the new stance foot must describe the same motion as the
+    # seed's post-impact state: striking foot at rest, same angular momentum about it, same kinetic energy.
+    for model, x in CASES:
+        ve = seed_extended_velocities(model, x)
+        x_seed = seed_impact(model, x)
+        assert np.linalg.norm(foot_velocities(model, x[:5], ve)["swing_foot"]) < 1e-12
+        P = model.points(x[:5])["swing_foot"]
+        L_old = _momentum_about(model.params, x[:5], ve, P)
+        L_new = _momentum_about(model.params, x_seed[:5], np.concatenate([x_seed[5:], [0, 0]]), np.zeros(2))
+        assert abs(L_old - L_new) < 1e-10
+        assert abs(_kinetic(model.params, x[:5], ve) - model.energy(x_seed[:5], x_seed[5:])[0]) < 1e-9
+
+
+def test_seed_map_needs_impulses_the_ground_cannot_supply() -> None:
+    # Frame-independent: the rigid jump is an E^T F, the seed's is not (impulsive joint torques).
+    for model, x in CASES:
+        assert seed_impulse_residual(model, x) > 1e-3
+        dqe, F = impact_velocities(model, x[:5], x[5:])
+        residual, F_fit = impulse_residual(model, x[:5], np.concatenate([x[5:], [0.0, 0.0]]), dqe)
+        assert residual < 1e-10
+        np.testing.assert_allclose(F_fit, F, atol=1e-9)
+
+
+def test_impulse_residual_bad_shape() -> None:
+    with pytest.raises(ValueError, match="dqe_plus must have shape"):
+        impulse_residual(Model(), np.zeros(5), np.zeros(7), np.zeros(5))
 
 
 def test_swing_foot_off_the_ground_is_rejected() -> None:
