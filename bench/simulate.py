@@ -79,7 +79,7 @@ def main() -> None:
 
     from scipy.integrate import odeint, solve_ivp
 
-    from biped.dynamics import Model, _casadi_dynamics
+    from biped.dynamics import Model
     from biped.solver import compiler_available, simulate
 
     model = Model(passive=None)
@@ -99,7 +99,7 @@ def main() -> None:
     sec, traj = best_of(lambda: simulate(model, X0, grid, method="adaptive", rtol=1e-8, atol=1e-10), 3)
     rows.append(("adaptive DOP853 rtol 1e-8 (solve_ivp, CasADi rhs)", f"{sec * 1e3:.1f} ms", f"{drift(model, traj.x):.2e}", f"{traj.info['n_out']} out, {traj.n_rhs} rhs"))
 
-    f = _casadi_dynamics(model.actuated).expand()
+    f = model.casadi_dynamics().expand()  # expanded once, outside the timing
     u0 = np.zeros(model.n_u)
 
     def rhs_np(x: np.ndarray, _t: float = 0.0) -> np.ndarray:

@@ -18,7 +18,7 @@ from .dynamics import Model
 if TYPE_CHECKING:
     from .simulate import Walk
 
-__all__ = ["draw_walker", "plot_snapshots", "animate_walk", "save_gif", "frame_indices"]
+__all__ = ["draw_walker", "plot_snapshots", "animate_walk", "animate_states", "save_gif", "frame_indices"]
 
 STANCE_COLOR = "tab:blue"
 SWING_COLOR = "tab:red"
@@ -88,10 +88,7 @@ def draw_walker(
 
 
 def _limits(model: Model, walk: "Walk", margin: float = 0.15) -> tuple[tuple[float, float], tuple[float, float]]:
-    P = np.stack([v for v in model.points(walk.x[:, :5]).values()], axis=1)  # (M, 6, 2)
-    xs = P[:, :, 0] + walk.foot_x[:, None]
-    ys = P[:, :, 1]
-    return (float(xs.min()) - margin, float(xs.max()) + margin), (min(float(ys.min()), 0.0) - margin / 2, float(ys.max()) + margin)
+    return _limits_of(model, walk.x[:, :5], walk.foot_x, margin)
 
 
 def plot_snapshots(
@@ -148,6 +145,117 @@ def frame_indices(walk: "Walk", max_frames: int = 60) -> np.ndarray:
     return np.unique(idx)
 
 
+def _limits_of(model: Model, q: np.ndarray, origins: np.ndarray, margin: float = 0.15) -> tuple[tuple[float, float], tuple[float, float]]:
+    P = np.stack([v for v in model.points(q).values()], axis=1)  # (M, 6, 2)
+    xs = P[:, :, 0] + origins[:, None]
+    ys = P[:, :, 1]
+    return (float(xs.min()) - margin, float(xs.max()) + margin), (min(float(ys.min()), 0.0) - margin / 2, float(ys.max()) + margin)
+
+
+def animate_states(
+    model: Model,
+    q: Any,
+    origins: Any = 0.0,
+    *,
+    times: Any = None,
+    labels: Sequence[str] | None = None,
+    limits: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    fps: int = 20,
+    figsize: tuple[float, float] | None = None,
+    dpi: int = 80,
+) -> Any:
+    """Animation of any sequence of configurations: the stick figure, the free foot red.
+
+    The building block of :func:`animate_walk`; use it for anything that has
+    joint angles over time, e.g. an optimised gait (``q = gait.x[:, :5]``).
+
+    Parameters
+    ----------
+    model : Model
+    q : array_like, shape (F, 5)
+        Joint angles of the ``F`` frames [rad] (stance foot at its origin).
+    origins : float or array_like, shape (F,)
+        World x-position of the stance foot in each frame [m].
+    times : array_like, shape (F,), optional
+        Shown as ``t = ... s`` in each frame (unless ``labels`` is given).
+    labels : sequence of str, optional
+        Text shown in each frame.
+    limits : ((xmin, xmax), (ymin, ymax)), optional
+        Axis limits [m]; by default those of the frames, with a margin.
+    fps : int
+        Frames per second of playback.
+    figsize : (float, float), optional
+        Figure size [in]; by default 4 in high and as wide as the motion needs.
+    dpi : int
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        Use ``.to_jshtml()`` for an HTML/JS player, or :func:`save_gif`.
+
+    Raises
+    ------
+    ValueError
+        For ``q`` not of shape (F, 5) with F >= 1, or ``origins``, ``times``
+        or ``labels`` of another length, or non-finite values.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 5 or len(q) < 1 or not np.all(np.isfinite(q)):
+        raise ValueError(f"q must be a finite array of shape (F, 5), got shape {q.shape}")
+    n = len(q)
+    origins = np.broadcast_to(np.asarray(origins, dtype=float), (n,)) if np.ndim(origins) == 0 else np.asarray(origins, dtype=float)
+    if origins.shape != (n,) or not np.all(np.isfinite(origins)):
+        raise ValueError(f"origins must be a finite scalar or shape ({n},), got shape {origins.shape}")
+    if labels is None:
+        if times is not None:
+            times = np.asarray(times, dtype=float)
+            if times.shape != (n,):
+                raise ValueError(f"times must have shape ({n},), got {times.shape}")
+            labels = [f"t = {t:.2f} s" for t in times]
+        else:
+            labels = [""] * n
+    if len(labels) != n:
+        raise ValueError(f"labels must have {n} entries, got {len(labels)}")
+    xlim, ylim = _limits_of(model, q, origins) if limits is None else limits
+    if figsize is None:
+        height = 4.0
+        figsize = (max(3.5, height * (xlim[1] - xlim[0]) / (ylim[1] - ylim[0]) + 1.0), height)
+    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    ax.axhline(0.0, color="0.5", lw=1)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    fig.tight_layout()
+    stance = ax.plot([], [], "-o", color=STANCE_COLOR, lw=3, ms=4)[0]
+    trunk = ax.plot([], [], "-", color=TRUNK_COLOR, lw=4)[0]
+    swing = ax.plot([], [], "-o", color=SWING_COLOR, lw=3, ms=4)[0]
+    free_foot = ax.plot([], [], "o", color=SWING_COLOR, ms=7)[0]
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
+    P = model.points(q)
+    plt.close(fig)  # the animation keeps the figure; do not show a static copy
+
+    def update(i: int) -> list[Any]:
+        ox = origins[i]
+
+        def xy(*names: str) -> tuple[np.ndarray, np.ndarray]:
+            pts = np.array([P[n][i] for n in names])
+            return pts[:, 0] + ox, pts[:, 1]
+
+        stance.set_data(*xy("stance_foot", "stance_knee", "hip"))
+        trunk.set_data(*xy("hip", "trunk_top"))
+        swing.set_data(*xy("hip", "swing_knee", "swing_foot"))
+        free_foot.set_data(*xy("swing_foot"))
+        label.set_text(labels[i])
+        return [stance, trunk, swing, free_foot, label]
+
+    return FuncAnimation(fig, update, frames=n, interval=1000.0 / fps, blit=False)
+
+
 def animate_walk(
     model: Model,
     walk: "Walk",
@@ -176,46 +284,18 @@ def animate_walk(
     matplotlib.animation.FuncAnimation
         Use ``.to_jshtml()`` for an HTML/JS player, or :func:`save_gif`.
     """
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation
-
     idx = frame_indices(walk, max_frames)
-    xlim, ylim = _limits(model, walk)
-    if figsize is None:
-        height = 4.0
-        figsize = (max(3.5, height * (xlim[1] - xlim[0]) / (ylim[1] - ylim[0]) + 1.0), height)
-    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
-    ax.set_xlim(*xlim)
-    ax.set_ylim(*ylim)
-    ax.set_aspect("equal")
-    ax.axhline(0.0, color="0.5", lw=1)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    fig.tight_layout()
-    stance = ax.plot([], [], "-o", color=STANCE_COLOR, lw=3, ms=4)[0]
-    trunk = ax.plot([], [], "-", color=TRUNK_COLOR, lw=4)[0]
-    swing = ax.plot([], [], "-o", color=SWING_COLOR, lw=3, ms=4)[0]
-    free_foot = ax.plot([], [], "o", color=SWING_COLOR, ms=7)[0]
-    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
-    P = model.points(walk.x[idx, :5])
-    plt.close(fig)  # the animation keeps the figure; do not show a static copy
-
-    def update(i: int) -> list[Any]:
-        k = idx[i]
-        ox = walk.foot_x[k]
-
-        def xy(*names: str) -> tuple[np.ndarray, np.ndarray]:
-            pts = np.array([P[n][i] for n in names])
-            return pts[:, 0] + ox, pts[:, 1]
-
-        stance.set_data(*xy("stance_foot", "stance_knee", "hip"))
-        trunk.set_data(*xy("hip", "trunk_top"))
-        swing.set_data(*xy("hip", "swing_knee", "swing_foot"))
-        free_foot.set_data(*xy("swing_foot"))
-        label.set_text(f"t = {walk.t[k]:.2f} s   step {walk.step[k]}")
-        return [stance, trunk, swing, free_foot, label]
-
-    return FuncAnimation(fig, update, frames=len(idx), interval=1000.0 / fps, blit=False)
+    labels = [f"t = {walk.t[k]:.2f} s   step {walk.step[k]}" for k in idx]
+    return animate_states(
+        model,
+        walk.x[idx, :5],
+        walk.foot_x[idx],
+        labels=labels,
+        limits=_limits(model, walk),  # the whole walk, not only the frames shown
+        fps=fps,
+        figsize=figsize,
+        dpi=dpi,
+    )
 
 
 def save_gif(animation: Any, path: str | Path, fps: int = 20) -> Path:

@@ -188,7 +188,7 @@ def walk(
         Heel strike is searched for only after this time into a step [s],
         to ignore the touch of the foot that just left the ground.
     hip_min : float
-        The walker has fallen when the hip is lower than this [m].
+        The walker has fallen when the hip is lower than this [m]; finite, >= 0.
     rtol, atol : float
         Adaptive method: tolerances.
     x0_foot : float
@@ -201,7 +201,8 @@ def walk(
     Raises
     ------
     ValueError
-        For a bad state, a non-positive step count or times, or an initial
+        For a bad state, a non-positive step count or times, a non-finite or
+        negative ``hip_min``, or an initial
         state already fallen (hip below ``hip_min`` or a link under the ground).
     """
     x0 = np.asarray(x0, dtype=float)
@@ -212,6 +213,9 @@ def walk(
     for name, value in (("h", h), ("dt_out", dt_out), ("t_max_step", t_max_step), ("min_phase", min_phase)):
         if not value > 0:
             raise ValueError(f"{name} must be positive, got {value!r}")
+    if not (np.isfinite(hip_min) and hip_min >= 0):
+        # NaN or a negative height would silently switch the fall check off.
+        raise ValueError(f"hip_min must be a finite height >= 0 m, got {hip_min!r}")
     if min_phase >= t_max_step:
         raise ValueError(f"min_phase ({min_phase}) must be shorter than t_max_step ({t_max_step})")
     strike, hip_low, under = _events(model, hip_min)

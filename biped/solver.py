@@ -42,6 +42,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -138,13 +139,21 @@ class Trajectory:
 
 # --------------------------------------------------------------------- CasADi
 @functools.lru_cache(maxsize=None)
+def _dynamics(actuated: tuple[int, ...]) -> Any:
+    """``Model.casadi_dynamics()`` for an actuation pattern, expanded to SX once (not on every call)."""
+    missing = [i for i in range(5) if i not in actuated]
+    if len(missing) > 1 or tuple(i for i in range(5) if i not in missing) != actuated:
+        raise ValueError(f"actuated joints must be all five or all but one, in order, got {actuated!r}")
+    model = Model(passive=missing[0] if missing else None)
+    return model.casadi_dynamics().expand()
+
+
+@functools.lru_cache(maxsize=None)
 def _step_sx(actuated: tuple[int, ...], method: str, substeps: int) -> Any:
     import casadi as ca
 
-    from .dynamics import _casadi_dynamics
-
     A, b, c = rk_tableau(method)
-    f = _casadi_dynamics(actuated).expand()
+    f = _dynamics(actuated)
     n_u = len(actuated)
     x = ca.SX.sym("x", 10)
     u0 = ca.SX.sym("u0", n_u)
@@ -388,7 +397,18 @@ def simulate(
     Raises
     ------
     ValueError
-        For an unknown method, a bad grid, or inputs or states of the wrong shape.
+        For an unknown method, a bad grid, inputs or states of the wrong
+        shape, or a non-finite ``x0``, ``p`` or input sample (``u``; with the
+        adaptive method a callable ``u`` is also checked at every evaluation).
+    RuntimeError
+        When the adaptive integrator fails (e.g. the state blows up).
+
+    Warns
+    -----
+    RuntimeWarning
+        When a fixed-step run diverges (a non-finite state).  The trajectory
+        is then *truncated* before the first non-finite sample, and
+        ``info["diverged"]`` is true.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -401,7 +421,12 @@ def simulate(
     pv = model.p if p is None else np.asarray(p, dtype=float)
     if pv.shape != (len(PARAM_NAMES),):
         raise ValueError(f"p must have shape ({len(PARAM_NAMES)},), got {pv.shape}")
+    if not np.all(np.isfinite(pv)):
+        raise ValueError(f"p must be finite, got {pv!r}")
     U0, U1, u_of_t = _input_samples(u, t, model.n_u)
+    if not (np.all(np.isfinite(U0)) and np.all(np.isfinite(U1))):
+        bad = np.argwhere(~np.isfinite(np.vstack([U0, U1[-1:]])))[0]
+        raise ValueError(f"u must be finite: sample {bad[0]} (t = {t[bad[0]]:g} s), input {bad[1]} is not")
     if method == "adaptive":
         return _simulate_adaptive(model, x0, t, u_of_t, pv, events, rtol, atol, adaptive_method, max_step)
     return _simulate_fixed(model, x0, t, U0, U1, pv, method, substeps, events, compiled)
@@ -431,6 +456,12 @@ def _simulate_fixed(
     n_rhs = n * substeps * len(rk_tableau(method)[1])
     if not np.all(np.isfinite(x)):
         bad = int(np.argmax(~np.all(np.isfinite(x), axis=1)))
+        warnings.warn(
+            f"{method} diverged: the state is not finite at t = {t[bad]:g} s (step {bad}); "
+            f"the trajectory is truncated to t <= {t[bad - 1]:g} s",
+            RuntimeWarning,
+            stacklevel=3,
+        )
         x, t, u_samples = x[:bad], t[:bad], u_samples[:bad]
         info = {"diverged": True}
     else:
@@ -495,14 +526,15 @@ def _simulate_adaptive(
 ) -> Trajectory:
     from scipy.integrate import solve_ivp
 
-    from .dynamics import _casadi_dynamics
-
     if not (rtol > 0 and atol > 0):
         raise ValueError(f"rtol and atol must be positive, got rtol={rtol!r}, atol={atol!r}")
-    f = _casadi_dynamics(model.actuated).expand()
+    f = _dynamics(model.actuated)
 
     def rhs(tt: float, xx: np.ndarray) -> np.ndarray:
-        return np.asarray(f(xx, u_of_t(tt), p)).ravel()
+        ut = u_of_t(tt)
+        if not np.all(np.isfinite(ut)):
+            raise ValueError(f"u must be finite: u({tt:g}) = {ut}")
+        return np.asarray(f(xx, ut, p)).ravel()
 
     sol = solve_ivp(
         rhs,

@@ -12,7 +12,15 @@ from matplotlib.colors import to_rgba  # noqa: E402
 
 from biped.dynamics import Model  # noqa: E402
 from biped.kinematics import relative_angles  # noqa: E402
-from biped.plotting import SWING_COLOR, animate_walk, draw_walker, frame_indices, plot_snapshots, save_gif  # noqa: E402
+from biped.plotting import (  # noqa: E402
+    SWING_COLOR,
+    animate_states,
+    animate_walk,
+    draw_walker,
+    frame_indices,
+    plot_snapshots,
+    save_gif,
+)
 from biped.simulate import walk  # noqa: E402
 
 MODEL = Model()
@@ -63,3 +71,33 @@ def test_gif_written(two_steps, tmp_path) -> None:
     with Image.open(path) as im:
         assert im.format == "GIF" and im.n_frames == len(frame_indices(two_steps, 12))
     assert "<script" in anim.to_jshtml()
+
+
+def test_animate_states_draws_each_configuration_at_its_origin() -> None:
+    # A plain sequence of configurations (e.g. an optimised gait): one frame each, free foot red at its place.
+    q = np.array([X0[:5], X0[:5] * 0.5, X0[:5] * 0.0])
+    origins = np.array([0.0, 0.1, 0.3])
+    anim = animate_states(MODEL, q, origins, times=[0.0, 0.1, 0.2])
+    assert len(list(anim.new_frame_seq())) == 3
+    for i in range(3):
+        artists = anim._func(i)
+        free_foot = [a for a in artists if hasattr(a, "get_xdata") and a.get_marker() == "o" and a.get_linestyle() == "None"][0]
+        assert to_rgba(free_foot.get_color()) == to_rgba(SWING_COLOR)
+        np.testing.assert_allclose(free_foot.get_xdata(), [MODEL.points(q[i])["swing_foot"][0] + origins[i]])
+    assert artists[-1].get_text() == "t = 0.20 s"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"q": np.zeros((3, 4))}, r"q must be a finite array of shape \(F, 5\)"),
+        ({"q": np.full((3, 5), np.nan)}, r"q must be a finite array"),
+        ({"origins": np.zeros(2)}, r"origins must be a finite scalar or shape \(3,\)"),
+        ({"times": np.zeros(2)}, r"times must have shape \(3,\)"),
+        ({"labels": ["a"]}, "labels must have 3 entries"),
+    ],
+)
+def test_animate_states_bad_input(kwargs: dict, message: str) -> None:
+    args = {"q": np.zeros((3, 5)), "origins": 0.0} | kwargs
+    with pytest.raises(ValueError, match=message):
+        animate_states(MODEL, args.pop("q"), args.pop("origins"), **args)

@@ -104,6 +104,9 @@ def test_no_heel_strike_in_time() -> None:
         ({"n_steps": -1}, "n_steps must be a non-negative integer"),
         ({"h": 0.0}, "h must be positive"),
         ({"min_phase": 3.0}, "min_phase"),
+        ({"hip_min": np.nan}, "hip_min must be a finite height >= 0"),
+        ({"hip_min": -0.1}, "hip_min must be a finite height >= 0"),
+        ({"hip_min": np.inf}, "hip_min must be a finite height >= 0"),
         ({"x0": np.concatenate([relative_angles(np.array([1.6, 0.0, 0.0, 0.0, 0.0])), np.zeros(5)])}, "already fallen"),
     ],
 )

@@ -166,6 +166,15 @@ def test_trajectory_function_shapes() -> None:
         ({"substeps": 0}, "substeps must be a positive integer"),
         ({"p": np.zeros(3)}, r"p must have shape \(13,\)"),
         ({"method": "adaptive", "rtol": 0.0}, "rtol and atol must be positive"),
+        ({"x0": np.full(10, np.nan)}, "x0 must be a finite array"),
+        ({"p": np.full(13, np.nan)}, "p must be finite"),
+        ({"u": np.full(4, np.nan)}, "u must be finite: sample 0"),
+        ({"u": np.full(4, np.inf), "method": "adaptive"}, "u must be finite"),
+        ({"u": np.array([[0.0, 0.0, 0.0, 0.0], [0.0, np.nan, 0.0, 0.0]]), "t_grid": [0.0, 0.05, 0.1]},
+         r"u must be finite: sample 1 \(t = 0.05 s\), input 1"),
+        ({"u": np.array([[0.0] * 4, [0.0] * 4, [np.nan] * 4]), "t_grid": [0.0, 0.05, 0.1]},
+         r"u must be finite: sample 2 \(t = 0.1 s\)"),
+        ({"u": lambda t: np.full(4, np.nan)}, "u must be finite"),
     ],
 )
 def test_bad_input(kwargs: dict, message: str) -> None:
@@ -193,3 +202,39 @@ def test_earliest_of_several_events_stops_the_run(method: str) -> None:
     traj = simulate(FREE, X0, np.linspace(0, 1, 1001), method=method, events=[level(0.7003), level(0.7005)])
     assert traj.event == 1
     assert FREE.points(traj.x_event[:5])["hip"][1] == pytest.approx(0.7005, abs=1e-9)
+
+
+@pytest.mark.parametrize("method", ["rk4", "adaptive"])
+def test_callable_input_turning_non_finite_mid_run_raises(method: str) -> None:
+    # Finite at the grid samples the fixed-step method uses, NaN in between: only the adaptive
+    # method evaluates u there, and it must say so rather than integrate NaN.
+    def u(t: float) -> np.ndarray:
+        return np.full(5, np.nan) if 0.031 < t < 0.039 else np.zeros(5)
+
+    grid = np.linspace(0.0, 0.1, 11)
+    if method == "rk4":
+        traj = simulate(FREE, X0, grid, u, method=method)
+        assert np.all(np.isfinite(traj.x)) and traj.x.shape == (11, 10)
+    else:
+        with pytest.raises(ValueError, match="u must be finite"):
+            simulate(FREE, X0, grid, u, method=method)
+
+
+def test_divergence_warns_and_truncates() -> None:
+    # A finite but absurd torque makes the state overflow within a few steps.
+    grid = np.linspace(0.0, 1.0, 11)
+    with pytest.warns(RuntimeWarning, match="rk4 diverged: the state is not finite"):
+        traj = simulate(FREE, X0, grid, u=np.full(5, 1e200))
+    assert traj.info["diverged"]
+    assert 1 <= len(traj.t) < len(grid)
+    assert np.all(np.isfinite(traj.x)) and traj.x.shape == (len(traj.t), 10)
+    np.testing.assert_array_equal(traj.t, grid[: len(traj.t)])
+
+
+def test_finite_run_does_not_warn() -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        traj = simulate(FREE, X0, np.linspace(0.0, 0.1, 11))
+    assert "diverged" not in traj.info
