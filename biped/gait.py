@@ -76,7 +76,9 @@ class Gait:
     constraints : tuple of str
         Constraint blocks that were switched on.
     resim_error : float or None
-        Set by :func:`resimulate`: max-norm of the end-state error.
+        Max-norm of the open-loop end-state error; ``None`` until
+        :func:`resimulate` is called on this gait, which stores it here
+        (the one attribute that function changes).
     stats : dict
         Extra solver information (JSON-serialisable).
     w, lam_x, lam_g : ndarray or None
@@ -111,6 +113,19 @@ class Gait:
     lam_g: np.ndarray | None = None
 
     # ------------------------------------------------------------ inputs
+    def model(self) -> Any:
+        """The walker this gait was optimised for.
+
+        Returns
+        -------
+        biped.dynamics.Model
+            ``Model(Params.from_vector(self.p), passive=self.passive)``.
+        """
+        from .dynamics import Model
+        from .params import Params
+
+        return Model(Params.from_vector(self.p), passive=self.passive)
+
     @property
     def nodes(self) -> int:
         """Number of intervals ``N``."""
@@ -238,7 +253,11 @@ def resimulate(gait: Gait, *, rtol: float = 1e-10, atol: float = 1e-10) -> tuple
     ``method="adaptive"``, DOP853) with the inputs interpolated as the
     transcription assumed (:meth:`Gait.control`); the maximum step is a
     quarter of an interval so that the integrator does not step over the
-    kinks of a zero-order hold.  Sets ``gait.resim_error``.
+    kinks of a zero-order hold.
+
+    Side effect: the error is also stored in ``gait.resim_error`` (so that
+    :meth:`Gait.summary`, ``biped optimise --json`` and saved files report
+    it); nothing else of ``gait`` is changed.
 
     Parameters
     ----------
@@ -253,11 +272,9 @@ def resimulate(gait: Gait, *, rtol: float = 1e-10, atol: float = 1e-10) -> tuple
     end_error : float
         ``max |x_sim(T) - x_N|`` over the 10 state entries [rad or rad/s].
     """
-    from .dynamics import Model
-    from .params import Params
     from .solver import simulate
 
-    model = Model(Params.from_vector(gait.p), passive=gait.passive)
+    model = gait.model()
     h = float(np.min(np.diff(gait.t)))
     traj = simulate(
         model, gait.x[0], gait.t, gait.control, method="adaptive", p=gait.p,
@@ -272,13 +289,6 @@ def resimulate(gait: Gait, *, rtol: float = 1e-10, atol: float = 1e-10) -> tuple
 
 
 # ------------------------------------------------------------------ drawing
-def _model(gait: Gait) -> Any:
-    from .dynamics import Model
-    from .params import Params
-
-    return Model(Params.from_vector(gait.p), passive=gait.passive)
-
-
 def plot_sequence(ax: Any, gait: Gait, frames: int = 7, spacing: float | None = None) -> None:
     """Stick figures of the step at ``frames`` evenly spaced nodes, drawn side by side.
 
@@ -296,7 +306,7 @@ def plot_sequence(ax: Any, gait: Gait, frames: int = 7, spacing: float | None = 
 
     if frames < 2:
         raise ValueError(f"frames must be >= 2, got {frames!r}")
-    model = _model(gait)
+    model = gait.model()
     idx = np.unique(np.linspace(0, gait.nodes, frames).round().astype(int))
     for j, k in enumerate(idx):
         origin = 0.0 if spacing is None else j * spacing
@@ -354,7 +364,7 @@ def save_gait_gif(gait: Gait, path: str | Path, fps: int = 20, frames: int = 40)
     path = Path(path)
     if path.suffix != ".gif":
         raise ValueError(f"--gif file must end in .gif, got {str(path)!r}")
-    model = _model(gait)
+    model = gait.model()
     P = np.stack(list(model.points(gait.x[:, :5]).values()), axis=1)
     fig, ax = plt.subplots(figsize=(5, 4), dpi=80)
     times = np.linspace(gait.t[0], gait.t[-1], frames)

@@ -28,7 +28,7 @@ needed, the interpolation and quadrature rows are linear, and every
 nonlinear row involves one point only, which keeps the derivatives small.
 Collocation NLPs are written directly in CasADi ``SX`` (every function call
 inlined, as ``expand=True`` would do); multiple shooting maps one RK step
-Function over the intervals in an ``MX`` graph.  IPOPT solves through
+Function (:func:`biped.solver.step_function`) over the intervals in an ``MX`` graph.  IPOPT solves through
 ``nlpsol``.  The
 physical parameter vector ``p`` (13 entries, :data:`biped.params.PARAM_NAMES`)
 is an NLP *parameter*, together with the step length and duration and the
@@ -60,8 +60,9 @@ import numpy as np
 from .dynamics import Model, joint_index, symbolic_functions
 from .gait import Gait
 from .impact import casadi_heel_strike
-from .kinematics import JOINTS, POINTS, leg_swap_matrix, relative_angles
-from .params import PARAM_NAMES, Params, ratio_param_vector
+from .kinematics import JOINTS, POINTS, absolute_angles, leg_swap_matrix, relative_angles
+from .params import INERTIA_RULES, MASS_RULES, PARAM_NAMES, Params, ratio_param_vector
+from .solver import step_function
 from .steps import StepSpec, danion_step
 
 __all__ = [
@@ -119,7 +120,6 @@ CONSTRAINTS: tuple[str, ...] = (
 )
 
 _S = leg_swap_matrix()
-_CUMSUM = np.tril(np.ones((5, 5)))
 
 
 # ============================================================== configuration
@@ -190,7 +190,7 @@ class StepConfig:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
-        if not isinstance(self.nodes, (int, np.integer)) or self.nodes < 2:
+        if isinstance(self.nodes, bool) or not isinstance(self.nodes, (int, np.integer)) or self.nodes < 2:
             raise ValueError(f"nodes (number of intervals) must be an integer >= 2, got {self.nodes!r}")
         if not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
@@ -205,8 +205,20 @@ class StepConfig:
             joint_index(self.passive)
         for name in ("torque_limit", "rate_limit", "angle_limit", "trunk_limit", "tol"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+            # bool is an int subclass: tol=True is a mistake, not 1.0
+            if isinstance(v, bool) or not (isinstance(v, (int, float, np.integer, np.floating))
+                                           and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite real number > 0, got {v!r}")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1:
+            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+        kb = self.knee_bend
+        if isinstance(kb, bool) or not (isinstance(kb, (int, float, np.integer, np.floating))
+                                        and 0 < kb < math.pi):
+            raise ValueError(f"knee_bend must be a knee flexion in (0, pi) rad, got {kb!r}")
+        if self.mass_rule not in MASS_RULES:
+            raise ValueError(f"mass_rule must be one of {MASS_RULES}, got {self.mass_rule!r}")
+        if self.inertia_rule not in INERTIA_RULES:
+            raise ValueError(f"inertia_rule must be one of {INERTIA_RULES}, got {self.inertia_rule!r}")
         for name in ("hip_flexion", "knee_flexion"):
             lo, hi = getattr(self, name)
             if not lo < hi:
@@ -483,6 +495,11 @@ class StepProblem:
         One name per constraint row, e.g. ``"periodic[dq3]"``.
     build_time_s : float
         Wall time of the transcription and ``nlpsol`` construction [s].
+    signature : str
+        What makes two problems the same NLP (method, N, integrator and
+        sub-steps, constraint blocks, actuated joints, design variable
+        names); stored in ``gait.stats["signature"]`` and compared before a
+        primal-dual warm start.
     """
 
     def __init__(
@@ -503,10 +520,23 @@ class StepProblem:
         self.design = design
         self.model = Model(self.params, passive=self.config.passive)
         self._options = dict(solver_options or {})
+        self.signature = self._signature()
         self._build()
         self._solvers: dict[bool, Any] = {}
         self._solver(False)
         self.build_time_s = time.perf_counter() - t0
+
+    def _signature(self) -> str:
+        cfg = self.config
+        parts = [
+            f"method={cfg.method}",
+            f"N={cfg.nodes}",
+            f"integrator={cfg.integrator}x{cfg.substeps}" if cfg.method == "multiple_shooting" else "",
+            "constraints=" + ",".join(sorted(cfg.constraints)),  # rows follow the code's order
+            "actuated=" + ",".join(str(i) for i in self.model.actuated),
+            "design=" + ("" if self.design is None else ",".join(self.design.names)),
+        ]
+        return ";".join(part for part in parts if part)
 
     # ---------------------------------------------------------------- build
     def _build(self) -> None:
@@ -561,7 +591,10 @@ class StepProblem:
             "inverse_dynamics", [q_s, dq_s, a_s, u_s, p_s],
             [fn.mass_matrix(q_s, p_s) @ a_s + fn.bias(q_s, dq_s, p_s) - ca.DM(model.B) @ u_s],
         )
-        C = ca.DM(_CUMSUM)
+
+        def theta(v: Any) -> Any:
+            # absolute link angles (or rates) of a relative 5-vector, as a column
+            return ca.vertcat(*absolute_angles(ca.vertsplit(v)))
 
         g: list[Any] = []
         lbg: list[float] = []
@@ -586,8 +619,10 @@ class StepProblem:
 
         # --- dynamics defects and cost
         if shooting:
-            step = self._rk_step(model.casadi_dynamics(), cfg.integrator, cfg.substeps).map(N)
-            x_next = step(X[:, :N], U, ca.repmat(p, 1, N), ca.repmat(h, 1, N))
+            # the package's differentiable RK step (biped.solver.step_function),
+            # with u1 = u0: the zero-order hold of the transcription
+            step = step_function(model, cfg.integrator, cfg.substeps).map(N)
+            x_next = step(X[:, :N], U, U, ca.repmat(p, 1, N), ca.repmat(h, 1, N))
             add("dynamics", X[:, 1:] - x_next, 0, 0, _row_names("dynamics", state_labels, range(N)), defect=True)
             cost = h * 0.5 * ca.sumsqr(U)
         else:
@@ -672,10 +707,10 @@ class StepProblem:
                 [f"trunk[theta3, k={k}]" for k in range(N + 1)])
         theta_labels = [f"theta{i + 1}" for i in range(5)]
         if cfg.has("angle_bounds"):
-            add("angle_bounds", ca.vertcat(*[C @ X[:5, k] for k in range(N + 1)]), -cfg.angle_limit, cfg.angle_limit,
+            add("angle_bounds", ca.vertcat(*[theta(X[:5, k]) for k in range(N + 1)]), -cfg.angle_limit, cfg.angle_limit,
                 _row_names("angle_bounds", theta_labels, range(N + 1)))
         if cfg.has("rate_bounds"):
-            add("rate_bounds", ca.vertcat(*[C @ X[5:, k] for k in range(N + 1)]), -cfg.rate_limit, cfg.rate_limit,
+            add("rate_bounds", ca.vertcat(*[theta(X[5:, k]) for k in range(N + 1)]), -cfg.rate_limit, cfg.rate_limit,
                 _row_names("rate_bounds", [f"d{t}" for t in theta_labels], range(N + 1)))
         if cfg.has("periodic"):
             x_plus, _ = casadi_heel_strike()(X[:, N], p)
@@ -703,30 +738,6 @@ class StepProblem:
         self._cost_fn = ca.Function("cost", [w, P], [cost])
         self._g_fn = ca.Function("g", [w, P], [self._nlp["g"]])
         self._p_fn = ca.Function("p_of_w", [w, P], [p])
-
-    @staticmethod
-    def _rk_step(f: Any, scheme: str, substeps: int) -> Any:
-        import casadi as ca
-
-        from .solver import rk_tableau
-
-        A, b, c = rk_tableau(scheme)
-        x = ca.SX.sym("x", 10)
-        u = ca.SX.sym("u", f.size1_in(1))
-        p = ca.SX.sym("p", 13)
-        h = ca.SX.sym("h")
-        dt = h / substeps
-        xk = x
-        for _ in range(substeps):
-            ks: list[Any] = []
-            for i in range(len(b)):
-                xi = xk
-                for j, a_ij in enumerate(A[i]):
-                    if a_ij:
-                        xi = xi + dt * a_ij * ks[j]
-                ks.append(f(xi, u, p))
-            xk = xk + dt * sum(bi * ki for bi, ki in zip(b, ks))
-        return ca.Function(f"{scheme}_step", [x, u, p, h], [xk])
 
     def _solver(self, warm: bool) -> Any:
         import casadi as ca
@@ -895,10 +906,13 @@ class StepProblem:
         step : StepSpec, optional
             Step for this solve (default: the config's).
         warm_start : Gait, optional
-            A previous solution.  If it comes from this problem's
-            transcription (same method and N) its primal and dual values are
-            reused with IPOPT's warm-start options; otherwise it is
-            interpolated onto this grid as a primal initial guess.
+            A previous solution.  If it comes from the same NLP (its
+            ``stats["signature"]`` equals :attr:`signature`: same method, N,
+            integrator, constraint blocks, actuated joints and design
+            variables) its primal and dual values are reused with IPOPT's
+            warm-start options; otherwise its states (and its torques, if the
+            actuated joints are the same) are interpolated onto this grid as
+            a primal initial guess.
         design_initial : sequence of float, optional
             Initial design values (co-design; default ``design.initial``).
         check : bool
@@ -921,9 +935,11 @@ class StepProblem:
         warm = False
         if warm_start is None:
             args["x0"] = self.initial_guess(P, design_initial)
-        elif (warm_start.w is not None and warm_start.method == self.config.method
-              and warm_start.nodes == self.config.nodes and len(warm_start.w) == self.n_w
-              and warm_start.lam_g is not None and len(warm_start.lam_g) == self.n_g):
+        elif (warm_start.w is not None and warm_start.lam_g is not None
+              and warm_start.stats.get("signature") == self.signature
+              and len(warm_start.w) == self.n_w and len(warm_start.lam_g) == self.n_g):
+            # the same NLP (not merely the same sizes: kelly2017 with another
+            # passive joint has as many rows, but they mean other things)
             args.update(x0=warm_start.w, lam_x0=warm_start.lam_x, lam_g0=warm_start.lam_g)
             warm = True
         else:
@@ -997,7 +1013,7 @@ class StepProblem:
             preset=self.config.name,
             constraints=self.config.constraints,
             stats={"warm_start": warm, "t_wall_total": float(stats.get("t_wall_total", wall)),
-                   "n_w": self.n_w, "n_g": self.n_g},
+                   "n_w": self.n_w, "n_g": self.n_g, "signature": self.signature},
             w=w,
             lam_x=np.asarray(sol["lam_x"]).ravel(),
             lam_g=np.asarray(sol["lam_g"]).ravel(),

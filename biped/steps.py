@@ -14,13 +14,17 @@ speed / frequency:
 * per stride (``f_stride = f_step / 2``): ``D = v / (2 f_stride)``,
   ``T = 1 / (2 f_stride)``.
 
-The seed report's eq. 19 writes ``L = V f`` (a length equal to a speed
-*times* a frequency, which has units m/s^2) and uses the stride frequency of
-Danion et al. (2003) as if it were the step frequency.  With Danion's
-1.12 m/s and 0.92 Hz (a *stride* frequency: two steps per cycle, human
-cadence is about 110 steps per minute) the step is 0.609 m long and lasts
-0.543 s (:func:`danion_step`); the seed's ``V f = 1.03 m`` with feet at
-``±L`` would put the feet 2.06 m apart, farther than two 0.8 m legs reach.
+The seed report puts the stance foot at the origin and the swing foot from
+``(-L, 0)`` to ``(L, 0)``, as here: at each heel strike its feet are ``L``
+apart, so its ``L`` is this module's step length ``D`` (its "step length
+2L" is the swing foot's travel, a stride).  Its eq. 19 writes ``L = V f``, a
+speed *times* a frequency (units m/s^2), and it uses the stride frequency of
+Danion et al. (2003) as if it were the step frequency.  Its numbers,
+``L = 1.12 * 0.92 = 1.03`` "m" in ``T = 1/0.92 = 1.087`` s, are a reachable
+step for 0.8 m legs, but one walked at ``L / T = 0.95`` m/s, not the
+1.12 m/s it quotes.  With Danion's 1.12 m/s and 0.92 Hz read as a *stride*
+frequency (two steps per cycle; human cadence is about 110 steps per
+minute) the step is 0.609 m long and lasts 0.543 s (:func:`danion_step`).
 """
 
 from __future__ import annotations

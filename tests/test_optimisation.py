@@ -10,8 +10,10 @@ tolerance with margin.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -78,13 +80,27 @@ def test_step_from_speed_rejects_bad_values(kwargs, word):
 def test_step_rejects_non_positive_duration_and_unreachable_step():
     with pytest.raises(ValueError, match="duration.*-0.5"):
         StepSpec(0.5, -0.5)
+    # two 0.8 m legs reach feet at most 1.6 m apart
     with pytest.raises(ValueError, match="1.7"):
         StepSpec(1.7, 0.5).check_reach(0.8)
-    # the seed's eq. 19, L = V f with feet at +-L, is out of reach of 0.8 m legs
     with pytest.raises(ValueError, match="cannot be reached"):
-        StepSpec(2 * 1.12 * 0.92, 1 / 0.92).check_reach(Params.default().leg_length)
+        StepSpec(1.61, 0.5).check_reach(Params.default().leg_length)
     with pytest.raises(ValueError, match="cannot be reached"):
         StepProblem(preset("kelly2017", nodes=4)).solve(step=StepSpec(1.7, 0.7))
+
+
+def test_seed_step_is_reachable():
+    # the seed's eq. 19-20 numbers: L = V f = 1.0304 "m" (units m/s^2) in T = 1/f;
+    # its swing foot goes from (-L, 0) to (L, 0) with the stance foot at the
+    # origin, so the feet are L apart at heel strike: L is a step length D
+    seed = StepSpec(1.12 * 0.92, 1 / 0.92)
+    assert seed.check_reach(0.8) is seed
+    assert seed.step_length == pytest.approx(1.0304) and seed.duration == pytest.approx(1.0870, abs=1e-4)
+    assert seed.speed == pytest.approx(0.92**2 * 1.12)  # 0.948 m/s, not the quoted 1.12 m/s
+    gait = StepProblem(preset("seed_a", nodes=10, step=seed)).solve()
+    model = _model(gait)
+    assert model.points(gait.x[0, :5])["swing_foot"] == pytest.approx([-1.0304, 0.0], abs=1e-9)
+    assert model.points(gait.x[-1, :5])["swing_foot"] == pytest.approx([1.0304, 0.0], abs=1e-9)
 
 
 def test_initial_posture_puts_feet_at_minus_d_and_mirror_at_plus_d():
@@ -110,6 +126,22 @@ def test_config_rejects_bad_values():
         preset("nope")
     with pytest.raises(ValueError, match="knee"):
         preset("kelly2017", passive="knee")
+
+
+@pytest.mark.parametrize("field, value, shown", [
+    ("max_iter", 0, "0"),
+    ("max_iter", 2.5, "2.5"),
+    ("knee_bend", -5, "-5"),
+    ("knee_bend", 0.0, "0.0"),
+    ("knee_bend", 4.0, "4.0"),
+    ("tol", True, "True"),
+    ("tol", -1e-6, "-1e-06"),
+    ("mass_rule", "bogus", "'bogus'"),
+    ("inertia_rule", "bogus", "'bogus'"),
+])
+def test_config_rejects_bad_solver_and_rule_values(field, value, shown):
+    with pytest.raises(ValueError, match=rf"{field}.*got {re.escape(shown)}$"):
+        StepConfig(**{field: value})
 
 
 # ------------------------------------------------------- kelly2017 blocks
@@ -254,8 +286,19 @@ def test_design_variable_ratio():
 
 
 def test_passive_joint_follows_the_argument():
-    gait = StepProblem(preset("kelly2017", nodes=8, passive="stance_hip")).solve(check=False)
-    assert gait.actuated == (0, 1, 3, 4) and gait.u.shape[1] == 4
+    gait = StepProblem(preset("kelly2017", nodes=12, passive="stance_hip")).solve()
+    assert gait.success and gait.actuated == (0, 1, 3, 4) and gait.u.shape[1] == 4
+    model = gait.model()
+    assert model.passive == 2
+    np.testing.assert_array_equal(model.B[:, :], np.eye(5)[:, [0, 1, 3, 4]])  # no column drives q3
+    assert np.abs(gait.torques(np.linspace(0, gait.duration, 50))[:, 2]).max() == 0.0
+    # the torques drive the model they were optimised for: replayed open-loop
+    # they end near the optimiser's state, while the same replay with no
+    # torque falls away by an order of magnitude more (an unforced walker)
+    _, err = resimulate(gait)
+    unforced = dataclasses.replace(gait, u=np.zeros_like(gait.u), u_mid=np.zeros_like(gait.u_mid))
+    _, err_unforced = resimulate(unforced)
+    assert np.isfinite(err) and err < 0.05 * err_unforced
 
 
 # ------------------------------------------------------ warm start, files
@@ -266,6 +309,21 @@ def test_warm_start_from_own_solution_and_from_other_grid(kelly):
     assert again.cost == pytest.approx(kelly.cost, rel=1e-6)
     finer = StepProblem(preset("kelly2017", nodes=20)).solve(warm_start=kelly)
     assert finer.success and not finer.stats["warm_start"]
+
+
+def test_duals_are_reused_only_for_the_same_nlp(kelly):
+    # another passive joint gives an NLP of exactly the same sizes whose rows
+    # mean other things: only the states may be reused
+    other = StepProblem(preset("kelly2017", nodes=12, passive="stance_hip"))
+    assert (other.n_w, other.n_g) == (len(kelly.w), len(kelly.lam_g))
+    assert other.signature != kelly.stats["signature"]
+    gait = other.solve(warm_start=kelly)
+    assert gait.success and not gait.stats["warm_start"]
+    # the same NLP, built again, takes the duals; a gait without a signature (e.g. an older file) is a primal guess only
+    same = StepProblem(preset("kelly2017", nodes=12))
+    assert same.signature == kelly.stats["signature"] and same.solve(warm_start=kelly).stats["warm_start"]
+    unsigned = dataclasses.replace(kelly, stats={})
+    assert not same.solve(warm_start=unsigned).stats["warm_start"]
 
 
 @pytest.mark.parametrize("suffix", [".npz", ".json"])
