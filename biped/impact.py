@@ -23,8 +23,10 @@ read in the pre-impact frame (old foot still pinned) it goes on moving
 (:func:`seed_striking_foot_velocity`).  The frame-independent defect is that
 its velocity jump needs generalized impulses that no ground force can supply:
 ``D_e (dq_e+ - dq_e-)`` is not in the range of ``E^T``
-(:func:`seed_impulse_residual`), i.e. it needs impulsive joint torques.  It is
-provided as :func:`seed_impact` for comparison.
+(:func:`seed_impulse_residual`): it needs impulsive joint torques and, since
+the angular momentum about the striking foot changes (which internal torques
+cannot do), external impulses away from that foot, e.g. at the old stance
+foot.  It is provided as :func:`seed_impact` for comparison.
 """
 
 from __future__ import annotations
@@ -358,7 +360,8 @@ def impulse_residual(model: Model, q: Any, dqe_minus: Any, dqe_plus: Any) -> tup
     Returns
     -------
     residual : float
-        Norm of the residual (joint rows in N m s, foot rows in N s).
+        Euclidean norm of the residual (joint rows in N m s, the two
+        stance-foot rows in N s).
     impulse : ndarray, shape (2,)
         The best-fitting ground impulse ``F`` [N s].
     """
@@ -375,12 +378,13 @@ def impulse_residual(model: Model, q: Any, dqe_minus: Any, dqe_plus: Any) -> tup
 
 
 def seed_impulse_residual(model: Model, x_minus: Any) -> float:
-    """Generalized impulse [N m s] of the seed's eq. 15 that no ground force can supply.
+    """Generalized impulse of the seed's eq. 15 that no ground impulse at the striking foot can supply.
 
     :func:`impulse_residual` of the seed's jump, with its post-impact state
     expressed in the old extended coordinates (:func:`seed_extended_velocities`).
     Frame-independent: zero for the rigid map (to rounding), positive for the
-    seed's map, whose jump needs impulsive joint torques.
+    seed's map, whose jump needs impulsive joint torques and external impulses
+    away from the striking foot (its angular momentum about that foot changes).
 
     Examples
     --------
