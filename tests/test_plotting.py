@@ -85,6 +85,7 @@ def test_animate_states_draws_each_configuration_at_its_origin() -> None:
         assert to_rgba(free_foot.get_color()) == to_rgba(SWING_COLOR)
         np.testing.assert_allclose(free_foot.get_xdata(), [MODEL.points(q[i])["swing_foot"][0] + origins[i]])
     assert artists[-1].get_text() == "t = 0.20 s"
+    anim._init_draw()  # mark the animation as drawn: no 'deleted without rendering' warning at teardown
 
 
 @pytest.mark.parametrize(
