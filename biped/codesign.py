@@ -44,7 +44,7 @@ import numpy as np
 
 from .gait import Gait
 from .optimisation import OptimisationError, StepConfig, StepProblem, preset, ratio_design
-from .params import MASS_RULES, Params, lengths_from_ratio
+from .params import MASS_RULES, PARAM_NAMES, RATIO_LIMITS, Params, lengths_from_ratio
 from .steps import StepSpec
 from .sweep import PointSolution, SweepResult, ratio_grid, refine_minimum, sweep
 
@@ -66,9 +66,8 @@ __all__ = [
 
 #: Default bounds of the tibia/femur ratio.
 DEFAULT_RATIO_BOUNDS: tuple[float, float] = (0.5, 2.0)
-#: Bounds must lie inside this range: beyond it one segment is shorter than
-#: a tenth of the other and the model stops being a leg.
-RATIO_LIMITS: tuple[float, float] = (0.1, 10.0)
+# RATIO_LIMITS (re-exported from biped.params, the same object): bounds must
+# lie inside it, as every ratio Params.with_ratio accepts does.
 #: Mass scaling rules (:meth:`biped.params.Params.with_ratio`'s ``mass_rule``).
 SCALINGS: tuple[str, ...] = MASS_RULES
 
@@ -324,7 +323,8 @@ class FixedRatioSolver:
         gait = good[-1] if good else min(tried, key=lambda g: g.cost if math.isfinite(g.cost) else math.inf)
         gait.stats = {**gait.stats, "attempts": len(tried), "attempt_time_s": time.perf_counter() - t0}
         if check and not gait.success:
-            raise OptimisationError(gait.status, gait.iterations, [], gait)
+            P = self.problem.parameter_vector(params=walker, step=step)
+            raise OptimisationError(gait.status, gait.iterations, self.problem.violations(gait.w, P), gait)
         return gait
 
     def __call__(self, ratio: float, warm: Any | None) -> PointSolution:
@@ -515,7 +515,12 @@ class CodesignResult:
         elif self.reduction >= 0:
             change = f"{100 * self.reduction:.1f} % lower"
         else:
-            change = f"{-100 * self.reduction:.1f} % higher: the nominal ratio is outside the bounds"
+            lo, hi = self.ratio_bounds
+            # Outside the bounds the nominal walker may beat every allowed ratio;
+            # inside them the co-design merely found a worse local optimum.
+            cause = ("the nominal ratio is outside the bounds" if not lo <= self.nominal_ratio <= hi
+                     else "a worse local optimum")
+            change = f"{-100 * self.reduction:.1f} % higher: {cause}"
         return (f"{self.scaling:7s} r* = {self.ratio:.3f} ({where}); l_t = {self.tibia_length:.3f} m, "
                 f"l_f = {self.femur_length:.3f} m; cost {self.cost:.2f} vs {self.cost_fixed:.2f} at r = "
                 f"{self.nominal_ratio:.2f} ({change})")
@@ -552,7 +557,9 @@ def codesign(
         Nominal walker (its ratio is the reference; default :meth:`Params.default`).
     step : StepSpec, optional
     fixed : Gait, optional
-        An already solved nominal-ratio gait for the same problem.
+        An already solved nominal-ratio gait for the same problem: checked
+        to be the nominal walker under ``scaling``, with the same NLP
+        (``stats["signature"]``), constraints, step length and duration.
     problem : CodesignProblem, optional
         A compiled co-design problem to reuse.
     starts : sequence of float
@@ -570,7 +577,8 @@ def codesign(
     Raises
     ------
     ValueError
-        For bad bounds, an unknown scaling rule or preset.
+        For bad bounds, an unknown scaling rule or preset, or a ``fixed``
+        gait of another walker, problem or step (naming the mismatch).
     """
     bounds = check_ratio_bounds(ratio_bounds)
     _check_scaling(scaling)
@@ -581,6 +589,8 @@ def codesign(
         raise ValueError("the given CodesignProblem has other scaling or bounds")
     if fixed is None:
         fixed = FixedRatioSolver(problem.config, scaling, base, step).solve(base.ratio)
+    else:
+        _check_fixed(fixed, problem, base, step)
     start_ratios = [float(base.ratio)]
     for r0 in starts:
         r0 = float(r0)
@@ -622,6 +632,38 @@ def codesign(
             for r0, g in zip(start_ratios, candidates)
         ),
     )
+
+
+def _check_fixed(fixed: Gait, problem: CodesignProblem, base: Params, step: StepSpec | None) -> None:
+    """Raise ValueError unless ``fixed`` solves the nominal-ratio problem of ``problem``.
+
+    Its walker must be the nominal one under the same scaling rule, and its
+    NLP (method, N, constraint blocks, actuated joints; ``stats["signature"]``)
+    and step must be those of the co-design problem without the design variable.
+    """
+    cfg = problem.config
+    expected = base.with_ratio(base.ratio, mass_rule=problem.scaling, inertia_rule=cfg.inertia_rule).vector()
+    p = np.asarray(fixed.p, dtype=float).ravel()
+    if p.shape != expected.shape or not np.allclose(p, expected, rtol=1e-9, atol=1e-12):
+        worst = int(np.argmax(np.abs(p - expected))) if p.shape == expected.shape else None
+        detail = "" if worst is None else f" ({PARAM_NAMES[worst]} = {p[worst]:.6g}, expected {expected[worst]:.6g})"
+        raise ValueError(f"fixed gait's walker is not the nominal walker at r = {base.ratio:.4g} under the "
+                         f"{problem.scaling!r} scaling rule{detail}")
+    sig = fixed.stats.get("signature")
+    expected_sig = problem.problem.signature.replace("design=ratio", "design=")
+    if sig is not None and sig != expected_sig:
+        raise ValueError(f"fixed gait solves another problem: signature {sig!r}, expected {expected_sig!r}")
+    if tuple(sorted(fixed.constraints)) != tuple(sorted(cfg.constraints)):
+        raise ValueError(f"fixed gait's constraints {tuple(fixed.constraints)} differ from the problem's "
+                         f"{tuple(cfg.constraints)}")
+    if fixed.method != cfg.method or fixed.nodes != cfg.nodes:
+        raise ValueError(f"fixed gait is {fixed.method} with N = {fixed.nodes}, the problem "
+                         f"{cfg.method} with N = {cfg.nodes}")
+    want = cfg.step if step is None else step
+    for name in ("step_length", "duration"):
+        got, exp = float(getattr(fixed, name)), float(getattr(want, name))
+        if not math.isclose(got, exp, rel_tol=1e-9, abs_tol=1e-12):
+            raise ValueError(f"fixed gait's {name} {got!r} differs from the problem's {exp!r}")
 
 
 # ===================================================================== nested

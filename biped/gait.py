@@ -317,7 +317,7 @@ def plot_sequence(ax: Any, gait: Gait, frames: int = 7, spacing: float | None = 
         ax.plot(foot[:, 0], foot[:, 1], ":", color="tab:red", lw=1)
 
 
-def plot_torques(ax: Any, gait: Gait, samples: int = 201) -> None:
+def plot_torques(ax: Any, gait: Gait, samples: int = 201, *, ylim: float | None = None) -> None:
     """The joint torques of the step against time, interpolated as the transcription assumed.
 
     Parameters
@@ -326,6 +326,9 @@ def plot_torques(ax: Any, gait: Gait, samples: int = 201) -> None:
     gait : Gait
     samples : int
         Time samples of the curves.
+    ylim : float, optional
+        Symmetric y-limit [N m] (keeps several pictures comparable); by
+        default matplotlib's autoscaling.
     """
     from .kinematics import JOINTS
 
@@ -335,6 +338,8 @@ def plot_torques(ax: Any, gait: Gait, samples: int = 201) -> None:
         ax.plot(t, u[:, j], label=JOINTS[i].replace("_", " "))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("torque [N m]")
+    if ylim is not None:
+        ax.set_ylim(-ylim, ylim)
     ax.legend(fontsize=8)
 
 

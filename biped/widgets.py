@@ -23,7 +23,7 @@ import json
 import re
 from typing import Any, Sequence
 
-__all__ = ["figure_to_data_uri", "static_slider_html", "draw_gait", "draw_torques", "gait_frames", "LiveCodesign"]
+__all__ = ["figure_to_data_uri", "static_slider_html", "draw_gait", "draw_torques", "max_torque", "gait_frames", "LiveCodesign"]
 
 _KEY = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,40}$")
 
@@ -149,7 +149,7 @@ def _script_safe(text: str) -> str:
 
 # ------------------------------------------------------------------ drawings
 def draw_gait(ax: Any, gait: Any, *, snapshots: int = 6, title: str | None = None) -> None:
-    """Strobe picture of one step: the walker at ``snapshots`` evenly spaced times.
+    """Strobe picture of one step (:func:`biped.gait.plot_sequence`) on fixed axes.
 
     Parameters
     ----------
@@ -159,18 +159,12 @@ def draw_gait(ax: Any, gait: Any, *, snapshots: int = 6, title: str | None = Non
         Number of poses, from the first to the last node (>= 2).
     title : str, optional
     """
-    import numpy as np
-
-    from .dynamics import Model
-    from .params import Params
-    from .plotting import draw_walker
+    from .gait import plot_sequence
 
     if snapshots < 2:
         raise ValueError(f"snapshots must be >= 2, got {snapshots!r}")
-    model = Model(Params.from_vector(gait.p), passive=gait.passive)
-    idx = np.unique(np.linspace(0, len(gait.t) - 1, snapshots).round().astype(int))
-    for j, k in enumerate(idx):
-        draw_walker(ax, model, gait.x[k, :5], show_coms=False, ground=(j == 0), alpha=0.25 + 0.75 * j / (len(idx) - 1))
+    plot_sequence(ax, gait, frames=snapshots)
+    # Fixed limits so that the frames of a slider line up.
     ax.set_xlim(-0.75, 0.75)
     ax.set_ylim(-0.05, 1.55)
     ax.set_xlabel("x [m]")
@@ -180,7 +174,7 @@ def draw_gait(ax: Any, gait: Any, *, snapshots: int = 6, title: str | None = Non
 
 
 def draw_torques(ax: Any, gait: Any, *, ylim: float | None = None, title: str | None = None) -> None:
-    """Joint torques of a gait against time, one line per actuated joint.
+    """Joint torques of a gait against time (:func:`biped.gait.plot_torques`) with a zero line.
 
     Parameters
     ----------
@@ -190,22 +184,24 @@ def draw_torques(ax: Any, gait: Any, *, ylim: float | None = None, title: str | 
         Symmetric y-limit [N m] (keeps several pictures comparable).
     title : str, optional
     """
-    import numpy as np
+    from .gait import plot_torques
 
-    from .kinematics import JOINTS
-
-    t = np.linspace(gait.t[0], gait.t[-1], 200)
-    tau = gait.torques(t)
-    for j in gait.actuated:
-        ax.plot(t, tau[:, j], label=JOINTS[j].replace("_", " "))
     ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("torque [N m]")
-    if ylim is not None:
-        ax.set_ylim(-ylim, ylim)
-    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    plot_torques(ax, gait, ylim=ylim)
     if title:
         ax.set_title(title)
+
+
+def max_torque(gait: Any, samples: int = 401) -> float:
+    """Largest |torque| of a gait on a dense time grid [N m].
+
+    The transcription's interpolation (:meth:`biped.gait.Gait.control`) is
+    sampled, so Hermite–Simpson midpoint torques count, not only the nodes'.
+    """
+    import numpy as np
+
+    t = np.linspace(gait.t[0], gait.t[-1], samples)
+    return float(np.max(np.abs(gait.control(t)), initial=0.0))
 
 
 def gait_frames(gaits: Sequence[Any], titles: Sequence[str], *, torque_ylim: float | None = None,
@@ -226,10 +222,9 @@ def gait_frames(gaits: Sequence[Any], titles: Sequence[str], *, torque_ylim: flo
     list of [gait_uri, torque_uri]
     """
     import matplotlib.pyplot as plt
-    import numpy as np
 
     if torque_ylim is None:
-        torque_ylim = 1.1 * max(float(np.max(np.abs(g.u))) for g in gaits)
+        torque_ylim = 1.1 * max(max_torque(g) for g in gaits)
     out = []
     for gait, title in zip(gaits, titles):
         fig1, ax1 = plt.subplots(figsize=(3.6, 3.4))

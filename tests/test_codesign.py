@@ -143,6 +143,20 @@ def test_simultaneous_agrees_with_nested(results, leg_sweep):
     assert sim.cost == pytest.approx(refined.cost, rel=1e-5)
 
 
+def test_segment_bound_optimum_agrees_with_the_sweep(solvers, results):
+    """Segment rule: the simultaneous optimum sits on the upper bound, and so does the sweep's minimum."""
+    sim = results["segment"]
+    lo, hi = DEFAULT_RATIO_BOUNDS
+    assert sim.bound == "upper" and sim.at_bound and sim.ratio == pytest.approx(hi, abs=1e-6)
+    res, _ = codesign_sweep(PRESET, points=4, scaling="segment", solver=solvers["segment"],
+                            warm_start=sim.gait_fixed, progress=False, nodes=NODES)
+    assert res.success.all()
+    assert res.best_at_bound and res.best_ratio == pytest.approx(hi, abs=1e-12)
+    assert sim.cost == pytest.approx(res.best_cost, rel=1e-5)
+    # the curve falls towards the bound: the bound, not a stationary point, stops the optimum
+    assert res.cost[-2] > res.cost[-1]
+
+
 def test_sweep_keeps_the_lower_branch(leg_sweep):
     res, _ = leg_sweep
     assert res.success.all()
@@ -165,6 +179,63 @@ def test_sweep_keeps_the_lower_branch(leg_sweep):
 def test_bad_ratio_bounds(bounds, match):
     with pytest.raises(ValueError, match=match):
         check_ratio_bounds(bounds)
+
+
+@pytest.mark.parametrize("bounds, match", [((0.0, 1.5), "within"), ((-0.5, 1.5), "within"),
+                                           ((0.05, 1.5), "within"), ((0.5, 20.0), "within")])
+def test_codesign_rejects_bounds_outside_the_ratio_limits(bounds, match):
+    """Bounds <= 0 or outside RATIO_LIMITS (the limits of Params.with_ratio) are refused before any solve."""
+    import biped.params
+
+    assert RATIO_LIMITS is biped.params.RATIO_LIMITS
+    with pytest.raises(ValueError, match=match):
+        codesign(PRESET, ratio_bounds=bounds, nodes=NODES)
+    with pytest.raises(ValueError, match=match):
+        CodesignProblem(PRESET, ratio_bounds=bounds, nodes=NODES)
+    with pytest.raises(ValueError, match=match):
+        codesign_sweep(PRESET, ratio_bounds=bounds, nodes=NODES, progress=False)
+
+
+def test_codesign_rejects_a_mismatched_fixed_gait(results):
+    """A nominal gait of another scaling rule, step, duration or NLP would give a wrong reduction."""
+    import dataclasses
+
+    seg, leg = results["segment"].gait_fixed, results["leg"].gait_fixed
+    # the segment-rule nominal walker (m_t = 3.2 kg) is not the leg-rule one (m_t = 10 kg * 0.4 / 0.8)
+    with pytest.raises(ValueError, match=r"'leg' scaling rule \(m_t = 3.2, expected 5\)"):
+        codesign(PRESET, scaling="leg", nodes=NODES, fixed=seg)
+    other = Params.default().with_ratio(1.3, mass_rule="leg").vector()
+    with pytest.raises(ValueError, match="not the nominal walker"):
+        codesign(PRESET, scaling="leg", nodes=NODES, fixed=dataclasses.replace(leg, p=other))
+    with pytest.raises(ValueError, match="duration"):
+        codesign(PRESET, scaling="leg", nodes=NODES, fixed=dataclasses.replace(leg, duration=1.1 * leg.duration))
+    with pytest.raises(ValueError, match="step_length"):
+        codesign(PRESET, scaling="leg", nodes=NODES,
+                 fixed=dataclasses.replace(leg, step_length=0.9 * leg.step_length))
+    sig = leg.stats["signature"].replace(f"N={NODES}", f"N={NODES + 1}")
+    with pytest.raises(ValueError, match="signature"):
+        codesign(PRESET, scaling="leg", nodes=NODES, fixed=dataclasses.replace(leg, stats={**leg.stats, "signature": sig}))
+    with pytest.raises(ValueError, match="constraints"):
+        codesign(PRESET, scaling="leg", nodes=NODES,
+                 fixed=dataclasses.replace(leg, constraints=leg.constraints[1:], stats={}))
+
+
+def test_failed_fixed_ratio_solve_names_the_violated_constraints():
+    """check=True on a solve that cannot converge (5 IPOPT iterations): the error names the violations."""
+    from biped.optimisation import OptimisationError
+
+    solver = FixedRatioSolver(PRESET, "leg", nodes=NODES, max_iter=5)
+    with pytest.raises(OptimisationError) as info:
+        solver.solve(1.0, check=True)
+    err = info.value
+    assert err.violations, "no violated constraints reported"
+    names = [name for name, _ in err.violations]
+    values = [v for _, v in err.violations]
+    assert all(v > 1e-6 for v in values) and values == sorted(values, reverse=True)
+    # independently: the worst reported row is the gait's largest violation
+    assert values[0] == pytest.approx(err.gait.max_violation, rel=1e-9)
+    assert all(n in solver.problem.constraint_names or n == "variable bounds" for n in names)
+    assert names[0] in str(err)
 
 
 def test_bad_scaling_and_preset():
@@ -273,6 +344,27 @@ def test_live_slider_warm_starts_from_the_nearest_solution(solvers, results):
     plt.close("all")
 
 
+def test_frame_torque_limit_counts_the_midpoint_torques(results):
+    """Hermite–Simpson: the torque curve passes through u_mid, so the common y-limit must cover it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from biped.widgets import draw_torques, max_torque
+
+    gait = results["leg"].gait
+    assert gait.method == "hermite_simpson" and gait.u_mid is not None
+    peak = max(float(np.max(np.abs(gait.u))), float(np.max(np.abs(gait.u_mid))))
+    assert max_torque(gait) >= peak * (1 - 1e-12)
+    fig, ax = plt.subplots()
+    draw_torques(ax, gait, ylim=1.1 * max_torque(gait))
+    for line in ax.get_lines()[1:]:  # after the zero line: one curve per actuated joint
+        assert np.max(np.abs(line.get_ydata())) <= ax.get_ylim()[1]
+    assert len(ax.get_lines()) == 1 + len(gait.actuated)
+    plt.close(fig)
+
+
 def test_live_slider_rejects_bad_ranges(solvers):
     from biped.widgets import LiveCodesign
 
@@ -333,3 +425,13 @@ def test_reduction_is_undefined_for_a_zero_cost_problem(results):
     assert "not determined" in zero.describe()
     worse = dataclasses.replace(res, reduction=-0.05)
     assert "5.0 % higher" in worse.describe()
+    # the nominal ratio 1.0 lies inside (0.5, 2.0): a higher cost means a worse local optimum
+    assert "a worse local optimum" in worse.describe() and "outside" not in worse.describe()
+
+
+def test_negative_reduction_outside_the_bounds_is_explained(results):
+    """Bounds that exclude the nominal ratio (real solve): the co-design may cost more, and says why."""
+    res = results["leg"]
+    narrow = codesign(PRESET, scaling="leg", nodes=NODES, ratio_bounds=(0.5, 0.6), fixed=res.gait_fixed)
+    assert narrow.success and narrow.reduction < 0
+    assert "the nominal ratio is outside the bounds" in narrow.describe()
