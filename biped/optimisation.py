@@ -61,7 +61,7 @@ from .dynamics import Model, joint_index, symbolic_functions
 from .gait import Gait
 from .impact import casadi_heel_strike
 from .kinematics import JOINTS, POINTS, absolute_angles, leg_swap_matrix, relative_angles
-from .params import INERTIA_RULES, MASS_RULES, PARAM_NAMES, Params, ratio_param_vector
+from .params import INERTIA_RULES, MASS_RULES, PARAM_NAMES, Params, check_ratio, ratio_param_vector
 from .solver import step_function
 from .steps import StepSpec, danion_step
 
@@ -378,6 +378,15 @@ def ratio_design(
         See :meth:`biped.params.Params.with_ratio`.
     """
     base = Params.default() if base is None else base
+    for name, value in (("lower", lower), ("upper", upper), ("initial", initial)):
+        try:
+            check_ratio(value)
+        except ValueError as exc:
+            raise ValueError(f"ratio_design {name}: {exc}") from None
+    if not lower < upper:
+        raise ValueError(f"ratio_design needs lower < upper, got lower={lower!r}, upper={upper!r}")
+    if not lower <= initial <= upper:
+        raise ValueError(f"ratio_design initial={initial!r} is outside [{lower!r}, {upper!r}]")
 
     def param_vector(d: Any) -> Any:
         r = d[0]

@@ -33,6 +33,7 @@ __all__ = [
     "MASS_RULES",
     "INERTIA_RULES",
     "RATIO_LIMITS",
+    "check_ratio",
     "ratio_param_vector",
     "lengths_from_ratio",
 ]
@@ -230,7 +231,7 @@ class Params:
             If the ratio is not a finite number within :data:`RATIO_LIMITS`
             or a rule is unknown.
         """
-        _check_ratio(ratio)
+        check_ratio(ratio)
         p = ratio_param_vector(self, float(ratio), mass_rule=mass_rule, inertia_rule=inertia_rule)
         return Params.from_vector(np.asarray(p, dtype=float))
 
@@ -239,7 +240,8 @@ class Params:
         return replace(self, **changes)
 
 
-def _check_ratio(ratio: Any) -> None:
+def check_ratio(ratio: Any) -> None:
+    """Raise ``ValueError`` naming ``ratio`` unless it is a finite number within :data:`RATIO_LIMITS`."""
     try:
         value = float(ratio)
     except (TypeError, ValueError):
@@ -314,7 +316,7 @@ def ratio_param_vector(
     if inertia_rule not in INERTIA_RULES:
         raise ValueError(f"inertia_rule must be one of {INERTIA_RULES}, got {inertia_rule!r}")
     if isinstance(ratio, (int, float, np.floating, np.integer)):
-        _check_ratio(ratio)
+        check_ratio(ratio)
     leg = base.leg_length
     l_t, l_f = lengths_from_ratio(leg, ratio)
     leg_mass = base.tibia.mass + base.femur.mass

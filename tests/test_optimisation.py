@@ -403,3 +403,19 @@ def test_tight_angle_and_rate_bounds_bind():
     assert theta <= 0.9 * theta_max + TOL and rate <= 0.8 * rate_max + TOL
     assert theta >= 0.9 * theta_max - 1e-4 or rate >= 0.8 * rate_max - 1e-4  # at least one binds
     assert tight.cost > free.cost
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(lower=0.0), "lower"),
+        (dict(lower=-1.0), "lower"),
+        (dict(upper=20.0), "upper"),
+        (dict(lower=1.5, upper=1.2, initial=1.3), "lower < upper"),
+        (dict(lower=0.5, upper=2.0, initial=3.0), "outside"),
+        (dict(initial=float("nan")), "initial"),
+    ],
+)
+def test_ratio_design_rejects_bad_bounds(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ratio_design(**kwargs)
