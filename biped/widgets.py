@@ -193,10 +193,20 @@ def draw_torques(ax: Any, gait: Any, *, ylim: float | None = None, title: str | 
 
 
 def max_torque(gait: Any, samples: int = 401) -> float:
-    """Largest |torque| of a gait on a dense time grid [N m].
+    """Largest absolute torque of a gait on a dense time grid [N m].
 
     The transcription's interpolation (:meth:`biped.gait.Gait.control`) is
     sampled, so Hermite–Simpson midpoint torques count, not only the nodes'.
+
+    Parameters
+    ----------
+    gait : Gait
+    samples : int
+        Number of time samples.
+
+    Returns
+    -------
+    float
     """
     import numpy as np
 
