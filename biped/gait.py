@@ -358,31 +358,12 @@ def save_gait_gif(gait: Gait, path: str | Path, fps: int = 20, frames: int = 40)
     -------
     Path
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation
-
-    from .plotting import draw_walker, save_gif
+    from .plotting import animate_states, save_gif
 
     path = Path(path)
     if path.suffix != ".gif":
         raise ValueError(f"--gif file must end in .gif, got {str(path)!r}")
-    model = gait.model()
-    P = np.stack(list(model.points(gait.x[:, :5]).values()), axis=1)
-    fig, ax = plt.subplots(figsize=(5, 4), dpi=80)
     times = np.linspace(gait.t[0], gait.t[-1], frames)
     states = np.column_stack([np.interp(times, gait.t, gait.x[:, i]) for i in range(5)])
-
-    def update(i: int) -> list[Any]:
-        ax.clear()
-        ax.set_xlim(P[:, :, 0].min() - 0.15, P[:, :, 0].max() + 0.15)
-        ax.set_ylim(-0.05, P[:, :, 1].max() + 0.1)
-        ax.set_title(f"t = {times[i]:.2f} s")
-        return draw_walker(ax, model, states[i], show_coms=False)
-
-    anim = FuncAnimation(fig, update, frames=frames, interval=1000.0 / fps)
-    out = save_gif(anim, path, fps=fps)
-    plt.close(fig)
-    return out
+    anim = animate_states(gait.model(), states, 0.0, times=times, fps=fps)
+    return save_gif(anim, path, fps=fps)
