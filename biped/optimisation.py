@@ -103,6 +103,7 @@ __all__ = [
     "optimise",
     "initial_posture",
     "compare_methods",
+    "solver_options",
 ]
 
 _S = leg_swap_matrix()
@@ -133,6 +134,47 @@ class OptimisationError(RuntimeError):
             f"step optimisation ({gait.preset}, {gait.method}, N={gait.nodes}) failed: IPOPT status "
             f"{status!r} after {iterations} iterations; largest violated constraints: {worst}"
         )
+
+
+# ==================================================================== options
+#: IPOPT's barrier parameter at the start of a warm start.  Smaller is not
+#: better in general: 1e-7 (tol/10) saves one iteration of kelly2017 HS-25 at
+#: ratio 1 -> 1.05 (3 instead of 4) and two at 0.8, but costs three at 1.25 (9 instead of 6).
+WARM_MU_INIT = 1e-5
+
+#: IPOPT options of :attr:`StepConfig.fast_kkt` (the KKT solves without MUMPS's scaling and residual checks).
+FAST_KKT_OPTIONS: dict[str, Any] = {
+    "ipopt.mumps_scaling": 0,
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.fast_step_computation": "yes",
+}
+
+
+def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The ``nlpsol`` options of a cold (``warm=False``) or warm-started solve of ``config``; ``extra`` wins."""
+    opts: dict[str, Any] = {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+        "calc_lam_p": False,  # nothing reads the parameters' multipliers; they cost a sweep of the graph
+        "ipopt.tol": config.tol,
+        "ipopt.max_iter": config.max_iter,
+    }
+    if config.fast_kkt:
+        opts.update(FAST_KKT_OPTIONS)
+    if not warm and config.multipliers == "zero":
+        # no least-squares multiplier estimate: one KKT factorisation less (StepConfig.multipliers)
+        opts["ipopt.constr_mult_init_max"] = 0.0
+    elif warm:
+        opts.update({
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": WARM_MU_INIT,
+            "ipopt.warm_start_bound_push": 1e-8,
+            "ipopt.warm_start_slack_bound_push": 1e-8,
+            "ipopt.warm_start_mult_bound_push": 1e-8,
+        })
+    opts.update(extra or {})
+    return opts
 
 
 # ==================================================================== problem
@@ -259,28 +301,9 @@ class StepProblem:
 
     def _solver(self, warm: bool) -> Any:
         if warm not in self._solvers:
-            opts: dict[str, Any] = {
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "print_time": False,
-                "calc_lam_p": False,  # nothing reads the parameters' multipliers; they cost a sweep of the graph
-                "ipopt.tol": self.config.tol,
-                "ipopt.max_iter": self.config.max_iter,
-            }
-            if not warm and self.config.multipliers == "zero":
-                # no least-squares multiplier estimate: one KKT factorisation less (StepConfig.multipliers)
-                opts["ipopt.constr_mult_init_max"] = 0.0
-            elif warm:
-                opts.update({
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.mu_init": 1e-5,
-                    "ipopt.warm_start_bound_push": 1e-8,
-                    "ipopt.warm_start_slack_bound_push": 1e-8,
-                    "ipopt.warm_start_mult_bound_push": 1e-8,
-                })
-            opts.update(self._options)
             name = f"step_{'warm' if warm else 'cold'}"
-            self._solvers[warm] = ipopt(name, self._nlp, opts, compiled=self.compiled)
+            self._solvers[warm] = ipopt(name, self._nlp, solver_options(self.config, warm, self._options),
+                                        compiled=self.compiled)
         return self._solvers[warm]
 
     # ----------------------------------------------------------- numbers

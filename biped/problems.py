@@ -102,6 +102,15 @@ class StepConfig:
     walker : str
         The nominal walker (:data:`WALKERS`): ``"default"`` (Kelly's),
         ``"human"`` (:meth:`Params.human`), ``"rabbit"``.
+    fast_kkt : bool
+        Solve IPOPT's KKT systems the fast way: MUMPS without its scaling
+        and permutation (``mumps_scaling``/``mumps_permuting_scaling`` 0)
+        and no residual check of each solve (``fast_step_computation``).
+        The kelly2017 and human presets set it (measured 10-15 % faster
+        for the same iterations and optimum on every variant the chapters
+        solve); the seed presets do not (their long solves, e.g. 249
+        iterations for ``seed_periodic``, change their iteration counts
+        under any change of rounding).
     """
 
     name: str = "custom"
@@ -130,11 +139,13 @@ class StepConfig:
     free_duration: bool = False
     duration_bounds: tuple[float, float] = _costs.DURATION_BOUNDS
     walker: str = "default"
+    fast_kkt: bool = False
 
     def __post_init__(self) -> None:
         _costs.check_cost(self.cost)
-        if not isinstance(self.free_duration, (bool, np.bool_)):
-            raise ValueError(f"free_duration must be True or False, got {self.free_duration!r}")
+        for flag in ("free_duration", "fast_kkt"):
+            if not isinstance(getattr(self, flag), (bool, np.bool_)):
+                raise ValueError(f"{flag} must be True or False, got {getattr(self, flag)!r}")
         object.__setattr__(self, "duration_bounds", _costs.check_duration_bounds(self.duration_bounds))
         if self.walker not in WALKERS:
             raise ValueError(f"unknown walker {self.walker!r}; expected one of {tuple(WALKERS)}")
@@ -264,6 +275,7 @@ PRESETS: dict[str, StepConfig] = {
             "angle_bounds", "rate_bounds", "torque_bounds", "periodic",
         ),
         multipliers="zero",
+        fast_kkt=True,
     ),
     "human": StepConfig(
         name="human",
@@ -277,6 +289,7 @@ PRESETS: dict[str, StepConfig] = {
             "angle_bounds", "rate_bounds", "torque_bounds", "periodic",
         ),
         multipliers="zero",
+        fast_kkt=True,
     ),
     "seed_a": StepConfig(name="seed_a", step=danion_step(), passive="stance_hip",
                          constraints=("boundary_states",)),
