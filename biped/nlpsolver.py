@@ -1,8 +1,16 @@
-"""The NLP solver (IPOPT through CasADi's ``nlpsol``) with its derivatives compiled to C and cached.
+"""The NLP solver (IPOPT through CasADi's ``nlpsol``) with its derivatives simplified or compiled, and cached.
 
 IPOPT calls five oracle functions of the NLP: cost, constraints, cost
-gradient, constraint Jacobian and Lagrangian Hessian.  CasADi derives them
-from the symbolic NLP; :func:`ipopt` generates their C code once
+gradient, constraint Jacobian and Lagrangian Hessian.  Without compilation
+(``compiled=False``) they run in CasADi's SX virtual machine, the MX graph
+expanded to SX; with ``simplify=True`` every oracle function is rebuilt with
+common-subexpression elimination (CasADi's ``cse``: kelly2017 HS-25's
+Hessian 58,287 -> 33,569 instructions, its Jacobian 58,062 -> 36,010, about
+half of IPOPT's evaluation time), serialized into the on-disk cache under
+the NLP's key (:func:`simplified_oracle`), so later builds load them instead
+of differentiating again.
+
+With ``compiled=True`` :func:`ipopt` instead generates their C code once
 (``nlpsol.generate_dependencies``), compiles it with ``gcc -O1 -shared`` and
 keeps the library in the on-disk cache, keyed by a hash of the serialized
 NLP graph (which contains every constant of it), the CasADi version and the
@@ -23,9 +31,9 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from .cache import cache_dir, compiler_available, read_entry, write_entry
+from .cache import cache_dir, compiler_available, read_entry, warn_cache, write_entry
 
-__all__ = ["ipopt", "nlp_key", "FLAGS"]
+__all__ = ["ipopt", "nlp_key", "simplified_oracle", "FLAGS"]
 
 #: Compiler flags of the oracle library (-O1: most of -O2's speed for a fraction of its compile time).
 FLAGS: tuple[str, ...] = ("-O1", "-shared", "-fPIC")
@@ -64,8 +72,90 @@ def _build_library(nlp: dict[str, Any], lib: Path, cc: str) -> None:
         write_entry(lib, out.read_bytes())
 
 
+_ORACLE_FORMAT = b"biped-oracle-1\n"
+
+
+def _derivatives(nlp: dict[str, Any]) -> dict[str, Any]:
+    """The NLP expanded to SX and IPOPT's oracle functions of it, each simplified by ``cse``."""
+    import casadi as ca
+
+    F = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).expand()
+    x, p = F.sx_in()
+    f, g = F(x, p)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    H = ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])
+    cse = {"cse": True}
+    return {
+        "nlp": ca.Function("nlp", [x, p], [f, g], ["x", "p"], ["f", "g"], cse),
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad"], cse),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac"], cse),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"], ["hess"],
+                                cse),
+    }
+
+
+def simplified_oracle(nlp: dict[str, Any]) -> dict[str, Any]:
+    """IPOPT's oracle functions of ``nlp``, expanded to SX and simplified (``cse``), from the cache if there.
+
+    Returns
+    -------
+    dict
+        ``"nlp"``: ``(x, p) -> (f, g)``; ``"grad_f"``, ``"jac_g"``,
+        ``"hess_lag"``: the custom derivative functions ``nlpsol`` accepts
+        under these option names (the Hessian's upper triangle).
+    """
+    return _oracle(nlp_key(nlp), nlp)
+
+
+def _oracle(key: str, nlp: dict[str, Any]) -> dict[str, Any]:
+    cached = _MEMO.get(key)
+    if cached is None:
+        cached = _MEMO[key] = _load_or_build(key, nlp)
+        while len(_MEMO) > 4:  # the cold and the warm solver of a few problems
+            _MEMO.pop(next(iter(_MEMO)))
+    return cached
+
+
+_MEMO: dict[str, dict[str, Any]] = {}
+
+
+def _load_or_build(key: str, nlp: dict[str, Any]) -> dict[str, Any]:
+    import zlib
+
+    import casadi as ca
+
+    entry = cache_dir() / f"derivation-oracle-{key}.bin"
+    data = read_entry(entry)
+    if data is not None and data.startswith(_ORACLE_FORMAT):
+        try:
+            parts = zlib.decompress(data[len(_ORACLE_FORMAT):]).decode().split("\n\n")
+            names = ("nlp", "grad_f", "jac_g", "hess_lag")
+            if len(parts) == len(names):
+                return {n: ca.Function.deserialize(s) for n, s in zip(names, parts)}
+        except (zlib.error, UnicodeDecodeError, RuntimeError):
+            pass
+        warn_cache(f"cache entry {entry} cannot be read as an NLP oracle; rebuilding it")
+    fns = _derivatives(nlp)
+    text = "\n\n".join(fns[n].serialize() for n in ("nlp", "grad_f", "jac_g", "hess_lag"))
+    write_entry(entry, _ORACLE_FORMAT + zlib.compress(text.encode(), 1))
+    return fns
+
+
+def _vm_solver(name: str, nlp: dict[str, Any], options: dict[str, Any], expand: bool, simplify: bool) -> Any:
+    """IPOPT with its oracle in CasADi's virtual machine: SX (``expand``), simplified (``simplify``), or MX."""
+    import casadi as ca
+
+    if not (expand and simplify):
+        return ca.nlpsol(name, "ipopt", nlp, {**options, "expand": expand})
+    fns = simplified_oracle(nlp)
+    x, p = fns["nlp"].sx_in()
+    f, g = fns["nlp"](x, p)
+    custom = {k: fns[k] for k in ("grad_f", "jac_g", "hess_lag")}
+    return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**options, **custom})
+
+
 def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: bool = True,
-          expand: bool = True) -> Any:
+          expand: bool = True, simplify: bool = False) -> Any:
     """An IPOPT ``nlpsol`` for ``nlp`` (``{"x", "p", "f", "g"}``), compiled and cached when possible.
 
     Parameters
@@ -80,6 +170,12 @@ def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: 
     expand : bool
         Without the library: expand the MX graph to SX (default; measured
         faster for every transcription) or leave it in MX.
+    simplify : bool
+        With ``expand``: the oracle functions simplified by
+        :func:`simplified_oracle` (about half the evaluation time; the
+        first build of an NLP takes about a second longer, later builds
+        load them from the cache).  Other rounding, so iterates differ in
+        the last digits from the plain expansion.
 
     Returns
     -------
@@ -91,7 +187,7 @@ def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: 
     if cc is None:
         if compiled:
             _notice("no C compiler found ($CC, gcc, cc): the NLP runs in CasADi's virtual machine")
-        return ca.nlpsol(name, "ipopt", nlp, {**options, "expand": expand})
+        return _vm_solver(name, nlp, options, expand, simplify)
     lib = cache_dir() / "compiled" / f"nlp-{nlp_key(nlp)}.so"
     try:
         if read_entry(lib) is None:
@@ -100,4 +196,4 @@ def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: 
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         _notice(f"compiling the NLP failed ({type(exc).__name__}: {str(exc)[:80]}); "
                 "using CasADi's virtual machine")
-        return ca.nlpsol(name, "ipopt", nlp, {**options, "expand": expand})
+        return _vm_solver(name, nlp, options, expand, simplify)

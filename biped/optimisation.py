@@ -142,8 +142,8 @@ class OptimisationError(RuntimeError):
 #: ratio 1 -> 1.05 (3 instead of 4) and two at 0.8, but costs three at 1.25 (9 instead of 6).
 WARM_MU_INIT = 1e-5
 
-#: IPOPT options of :attr:`StepConfig.fast_kkt` (the KKT solves without MUMPS's scaling and residual checks).
-FAST_KKT_OPTIONS: dict[str, Any] = {
+#: IPOPT options of :attr:`StepConfig.fast_solve` (KKT solves without MUMPS's scaling and residual checks).
+FAST_SOLVE_OPTIONS: dict[str, Any] = {
     "ipopt.mumps_scaling": 0,
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.fast_step_computation": "yes",
@@ -160,8 +160,8 @@ def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None 
         "ipopt.tol": config.tol,
         "ipopt.max_iter": config.max_iter,
     }
-    if config.fast_kkt:
-        opts.update(FAST_KKT_OPTIONS)
+    if config.fast_solve:
+        opts.update(FAST_SOLVE_OPTIONS)
     if not warm and config.multipliers == "zero":
         # no least-squares multiplier estimate: one KKT factorisation less (StepConfig.multipliers)
         opts["ipopt.constr_mult_init_max"] = 0.0
@@ -303,7 +303,7 @@ class StepProblem:
         if warm not in self._solvers:
             name = f"step_{'warm' if warm else 'cold'}"
             self._solvers[warm] = ipopt(name, self._nlp, solver_options(self.config, warm, self._options),
-                                        compiled=self.compiled)
+                                        compiled=self.compiled, simplify=self.config.fast_solve)
         return self._solvers[warm]
 
     # ----------------------------------------------------------- numbers

@@ -102,15 +102,18 @@ class StepConfig:
     walker : str
         The nominal walker (:data:`WALKERS`): ``"default"`` (Kelly's),
         ``"human"`` (:meth:`Params.human`), ``"rabbit"``.
-    fast_kkt : bool
-        Solve IPOPT's KKT systems the fast way: MUMPS without its scaling
-        and permutation (``mumps_scaling``/``mumps_permuting_scaling`` 0)
-        and no residual check of each solve (``fast_step_computation``).
-        The kelly2017 and human presets set it (measured 10-15 % faster
-        for the same iterations and optimum on every variant the chapters
-        solve); the seed presets do not (their long solves, e.g. 249
-        iterations for ``seed_periodic``, change their iteration counts
-        under any change of rounding).
+    fast_solve : bool
+        The fastest measured NLP solver settings: IPOPT's KKT systems solved
+        by MUMPS without its scaling and permutation
+        (``mumps_scaling``/``mumps_permuting_scaling`` 0) and without the
+        residual check of each solve (``fast_step_computation``), and the
+        oracle functions simplified by common-subexpression elimination
+        (:func:`biped.nlpsolver.simplified_oracle`).  The kelly2017 and
+        human presets set it (HS-25 solves about a quarter faster, the same
+        iterations and optimum on every variant the chapters solve); the
+        seed presets do not (their long solves, e.g. 249 iterations for
+        ``seed_periodic``, change their iteration counts under any change
+        of rounding: 245 to 397 with these settings).
     """
 
     name: str = "custom"
@@ -139,11 +142,11 @@ class StepConfig:
     free_duration: bool = False
     duration_bounds: tuple[float, float] = _costs.DURATION_BOUNDS
     walker: str = "default"
-    fast_kkt: bool = False
+    fast_solve: bool = False
 
     def __post_init__(self) -> None:
         _costs.check_cost(self.cost)
-        for flag in ("free_duration", "fast_kkt"):
+        for flag in ("free_duration", "fast_solve"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ValueError(f"{flag} must be True or False, got {getattr(self, flag)!r}")
         object.__setattr__(self, "duration_bounds", _costs.check_duration_bounds(self.duration_bounds))
@@ -275,7 +278,7 @@ PRESETS: dict[str, StepConfig] = {
             "angle_bounds", "rate_bounds", "torque_bounds", "periodic",
         ),
         multipliers="zero",
-        fast_kkt=True,
+        fast_solve=True,
     ),
     "human": StepConfig(
         name="human",
@@ -289,7 +292,7 @@ PRESETS: dict[str, StepConfig] = {
             "angle_bounds", "rate_bounds", "torque_bounds", "periodic",
         ),
         multipliers="zero",
-        fast_kkt=True,
+        fast_solve=True,
     ),
     "seed_a": StepConfig(name="seed_a", step=danion_step(), passive="stance_hip",
                          constraints=("boundary_states",)),

@@ -1,4 +1,4 @@
-"""The NLP solver's compiled-oracle cache (biped.nlpsolver): a damaged library is detected and rebuilt.
+"""The NLP solver's oracles (biped.nlpsolver): the simplified oracle equals the plain one; damaged cache entries are rebuilt.
 
 The cached library of the step NLP takes minutes to compile, so these tests
 use a two-variable NLP through the same :func:`biped.nlpsolver.ipopt` path
@@ -19,7 +19,7 @@ import pytest
 
 from biped.cache import compiler_available
 
-pytestmark = pytest.mark.skipif(compiler_available() is None, reason="no C compiler: the NLP is not compiled")
+needs_compiler = pytest.mark.skipif(compiler_available() is None, reason="no C compiler: the NLP is not compiled")
 
 # Rosenbrock with a parameter and one constraint: x* = (1, 1), f* = 0
 _SOLVE = """
@@ -52,6 +52,7 @@ def _damage(lib: Path, how: str) -> None:
         lib.write_bytes(bytes(data))
 
 
+@needs_compiler
 @pytest.mark.parametrize("how", ["truncated", "overwritten"])
 def test_damaged_compiled_nlp_is_detected_and_rebuilt(tmp_path, how):
     first, err = _solve(tmp_path)
@@ -67,3 +68,66 @@ def test_damaged_compiled_nlp_is_detected_and_rebuilt(tmp_path, how):
     assert lib.read_bytes() == good  # rebuilt: the same library (a deterministic compile) ...
     again, err = _solve(tmp_path)
     assert again == first and "CacheWarning" not in err  # ... and its record matches again
+
+
+# ------------------------------------------------------- simplified oracle
+def _step_nlp():
+    from biped.optimisation import StepProblem, preset
+
+    problem = StepProblem(preset("kelly2017", nodes=4, fast_solve=False))
+    return problem, problem._nlp
+
+
+def test_simplified_oracle_equals_casadis_own_derivatives(tmp_path, monkeypatch):
+    import casadi as ca
+    import numpy as np
+
+    from biped import nlpsolver
+
+    monkeypatch.setenv("BIPED_CACHE_DIR", str(tmp_path))
+    problem, nlp = _step_nlp()
+    fns = nlpsolver.simplified_oracle(nlp)
+    plain = ca.nlpsol("plain", "ipopt", nlp, {"expand": True, "ipopt.print_level": 0, "print_time": False})
+    rng = np.random.default_rng(3)
+    P = problem.parameter_vector()
+    for _ in range(3):
+        w = problem.initial_guess(P) + 0.1 * rng.standard_normal(problem.n_w)
+        lam = rng.standard_normal(problem.n_g)
+        f, g = fns["nlp"](w, P)
+        assert float(f) == pytest.approx(float(plain.get_function("nlp_f")(w, P)), rel=1e-12)
+        np.testing.assert_allclose(np.asarray(g).ravel(), np.asarray(plain.get_function("nlp_g")(w, P)).ravel(),
+                                   rtol=1e-12, atol=1e-12)
+        J = fns["jac_g"](w, P)[1].sparse().toarray()
+        J0 = plain.get_function("nlp_jac_g")(w, P)[1].sparse().toarray()
+        np.testing.assert_allclose(J, J0, rtol=1e-10, atol=1e-10)
+        H = fns["hess_lag"](w, P, 0.7, lam).sparse().toarray()
+        H0 = np.triu(plain.get_function("nlp_hess_l")(w, P, 0.7, lam).sparse().toarray())
+        np.testing.assert_allclose(np.triu(H + H.T - np.diag(np.diag(H))), np.triu(H0 + H0.T - np.diag(np.diag(H0))),
+                                   rtol=1e-9, atol=1e-9)
+    assert fns["hess_lag"].n_instructions() < plain.get_function("nlp_hess_l").n_instructions()
+
+
+def test_damaged_oracle_entry_is_rebuilt_with_one_warning(tmp_path, monkeypatch):
+    import warnings
+
+    from biped import nlpsolver
+    from biped.cache import CacheWarning
+
+    monkeypatch.setenv("BIPED_CACHE_DIR", str(tmp_path))
+    _, nlp = _step_nlp()
+    nlpsolver._MEMO.clear()
+    first = nlpsolver.simplified_oracle(nlp)
+    (entry,) = tmp_path.glob("derivation-oracle-*.bin")
+    good = entry.read_bytes()
+    entry.write_bytes(good[: len(good) // 2])
+    nlpsolver._MEMO.clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        again = nlpsolver.simplified_oracle(nlp)
+    assert [str(w.message) for w in caught if issubclass(w.category, CacheWarning)] and entry.name in str(caught[0].message)
+    assert entry.read_bytes() == good  # rebuilt, deterministically
+    assert again["hess_lag"].n_instructions() == first["hess_lag"].n_instructions()
+    nlpsolver._MEMO.clear()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheWarning)
+        nlpsolver.simplified_oracle(nlp)  # the rebuilt entry reads without a warning

@@ -425,18 +425,18 @@ def test_ratio_design_rejects_bad_bounds(kwargs, message):
 
 
 # ------------------------------------------------------ IPOPT options
-def test_fast_kkt_gives_the_same_optimum_and_iterations():
-    from biped.optimisation import FAST_KKT_OPTIONS, solver_options
+def test_fast_solve_gives_the_same_optimum_and_iterations():
+    from biped.optimisation import FAST_SOLVE_OPTIONS, solver_options
 
     fast_cfg = preset("kelly2017", nodes=10)
-    assert fast_cfg.fast_kkt and not preset("seed_c").fast_kkt
+    assert fast_cfg.fast_solve and not preset("seed_c").fast_solve
     for warm in (False, True):
         opts = solver_options(fast_cfg, warm)
-        assert all(opts[k] == v for k, v in FAST_KKT_OPTIONS.items())
-        assert not set(FAST_KKT_OPTIONS) & set(solver_options(fast_cfg.with_(fast_kkt=False), warm))
+        assert all(opts[k] == v for k, v in FAST_SOLVE_OPTIONS.items())
+        assert not set(FAST_SOLVE_OPTIONS) & set(solver_options(fast_cfg.with_(fast_solve=False), warm))
     fast = StepProblem(fast_cfg).solve()
-    slow = StepProblem(fast_cfg.with_(fast_kkt=False)).solve()
+    slow = StepProblem(fast_cfg.with_(fast_solve=False)).solve()
     assert fast.cost == pytest.approx(slow.cost, rel=1e-8) and abs(fast.iterations - slow.iterations) <= 1
     assert np.max(np.abs(fast.w - slow.w)) < 1e-5
-    with pytest.raises(ValueError, match="fast_kkt"):
-        preset("kelly2017", fast_kkt="yes")
+    with pytest.raises(ValueError, match="fast_solve"):
+        preset("kelly2017", fast_solve="yes")
