@@ -2,12 +2,19 @@
 
     .venv/bin/python bench/optimise.py [--quick] [--repeat 7] [--baseline 68446b5]
 
-Prints three tables:
+Prints these tables:
 
 1. expression sizes (``n_instructions``) of the model the NLP evaluates: the
    sympy-generated relative-angle model (the old NLP's) and the closed form
    of :mod:`biped.compact`, for the inverse dynamics, its Hessian, the impact
-   map and the NLP's oracle functions;
+   map, and the NLP's oracle functions as CasADi expands them ("plain") and
+   simplified by common-subexpression elimination
+   (:func:`biped.nlpsolver.simplified_oracle`, ``StepConfig.fast_solve``);
+   the size of IPOPT's KKT system;
+1b. kelly2017 HS-25 with ``fast_solve`` off (the settings before) and on
+   (the default of the preset): cold and warm CPU medians, iterations, cost,
+   and IPOPT's own timing statistics of one cold solve (evaluation,
+   symbolic and numeric KKT factorisation with its solves, the rest);
 2. per preset, method and N: build time, cost (∫½Σu² dt), iterations, cold
    and warm (tibia/femur ratio 1.05 from the ratio-1 solution) solve time
    (medians of ``--repeat`` solves), the share of IPOPT's wall time spent in
@@ -66,11 +73,94 @@ def sizes() -> list[tuple[str, int, int]]:
     ]
 
 
-def oracle_sizes(nlp: dict) -> dict[str, int]:
+def oracle_sizes(nlp: dict) -> dict[str, tuple[int, int]]:
+    """Instructions of each oracle function: CasADi's expansion and the simplified one."""
     import casadi as ca
 
+    from biped.nlpsolver import simplified_oracle
+
     solver = ca.nlpsol("sizes", "ipopt", nlp, {"expand": True, "ipopt.print_level": 0, "print_time": False})
-    return {n: int(solver.get_function(n).n_instructions()) for n in ("nlp_g", "nlp_jac_g", "nlp_hess_l")}
+    simple = simplified_oracle(nlp)
+    mine = {"nlp_g": simple["nlp"], "nlp_jac_g": simple["jac_g"], "nlp_hess_l": simple["hess_lag"]}
+    return {n: (int(solver.get_function(n).n_instructions()), int(f.n_instructions())) for n, f in mine.items()}
+
+
+def kkt_size(problem) -> dict[str, int]:
+    """Sizes of IPOPT's primal-dual (augmented) system: variables, slacks of the inequalities, rows, nonzeros."""
+    import numpy as np
+
+    from biped.nlpsolver import simplified_oracle
+
+    fns = simplified_oracle(problem._nlp)
+    n_ineq = int(np.sum(problem._lbg < problem._ubg))
+    return {"variables": problem.n_w, "equality rows": problem.n_g - n_ineq, "inequality rows": n_ineq,
+            "KKT dimension": problem.n_w + n_ineq + problem.n_g,
+            "Jacobian nonzeros": int(fns["jac_g"].sparsity_out(1).nnz()),
+            "Hessian nonzeros (upper)": int(fns["hess_lag"].sparsity_out(0).nnz())}
+
+
+_SPLIT = {"OverallAlgorithm": "IPOPT in all", "Function Evaluations": "function evaluation",
+          "LinearSystemSymbolicFactorization": "KKT symbolic factorisation",
+          "ComputeSearchDirection": "KKT factorisations and solves", "LinearSystemBackSolve": "  of which back solves"}
+
+
+def ipopt_split(problem) -> dict[str, float]:
+    """IPOPT's timing statistics of one cold solve [s, CPU], read from its output (file descriptor 1)."""
+    import re
+
+    from biped.nlpsolver import ipopt
+    from biped.optimisation import solver_options
+
+    opts = solver_options(problem.config, False, {"ipopt.print_level": 3, "ipopt.print_timing_statistics": "yes"})
+    solver = ipopt("split", problem._nlp, opts, compiled=problem.compiled, simplify=problem.config.fast_solve)
+    P = problem.parameter_vector()
+    args = {"p": P, "lbx": problem._lbx, "ubx": problem._ubx, "lbg": problem._lbg, "ubg": problem._ubg,
+            "x0": problem.initial_guess(P)}
+    with tempfile.TemporaryFile(mode="w+") as out:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(out.fileno(), 1)
+        try:
+            solver(**args)
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        out.seek(0)
+        text = out.read()
+    found = {m.group(1): float(m.group(2)) for m in re.finditer(r"^ *(\w[\w ]*?)\.+: +([0-9.]+)", text, re.M)}
+    return {label: found.get(key, float("nan")) for key, label in _SPLIT.items()}
+
+
+def settings_rows(repeat: int) -> list[dict]:
+    """kelly2017 HS-25 with ``fast_solve`` off and on: CPU medians of cold and warm (ratio 1.05) solves."""
+    from biped.optimisation import StepProblem, preset
+
+    rows = []
+    for fast in (False, True):
+        problem = StepProblem(preset("kelly2017", fast_solve=fast), solver_options={"record_time": True})
+        cold, warm = [], []
+        for _ in range(repeat):
+            gait = problem.solve(check=False)
+            cold.append(problem._solver(False).stats()["t_proc_total"])
+        for _ in range(repeat):
+            again = problem.solve(check=False, ratio=1.05, warm_start=gait)
+            warm.append(problem._solver(True).stats()["t_proc_total"])
+        rows.append({"fast_solve": fast, "cost": gait.cost, "iter": gait.iterations, "warm_iter": again.iterations,
+                     "cold_cpu": statistics.median(cold), "warm_cpu": statistics.median(warm),
+                     "split": ipopt_split(problem)})
+    return rows
+
+
+def print_settings(repeat: int) -> None:
+    rows = settings_rows(repeat)
+    print(f"\n{'kelly2017 HS-25':<22} {'cost':>18} {'iter':>5} {'cold cpu ms':>12} {'warm it':>8} {'warm cpu ms':>12}")
+    for r in rows:
+        label = "fast_solve on" if r["fast_solve"] else "fast_solve off (before)"
+        print(f"{label:<22} {r['cost']:>18.12f} {r['iter']:>5} {1e3 * r['cold_cpu']:>12.1f} {r['warm_iter']:>8} "
+              f"{1e3 * r['warm_cpu']:>12.1f}")
+    print(f"{'IPOPT timing statistics, one cold solve [ms]':<46} {'off':>8} {'on':>8}")
+    for label in _SPLIT.values():
+        print(f"{label:<46} {1e3 * rows[0]['split'][label]:>8.1f} {1e3 * rows[1]['split'][label]:>8.1f}")
 
 
 def run(name: str, method: str, nodes: int, repeat: int) -> dict:
@@ -154,8 +244,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{what:<38} {old:>8} {new:>8} {old / new:>7.1f}")
     from biped.optimisation import StepProblem, preset
 
-    for fn, n in oracle_sizes(StepProblem(preset("kelly2017"))._nlp).items():
-        print(f"kelly2017 HS-25 {fn:<22} {'':>8} {n:>8}")
+    kelly = StepProblem(preset("kelly2017"))
+    print(f"\n{'kelly2017 HS-25 oracle function':<38} {'plain':>8} {'simple':>8} {'ratio':>7}")
+    for fn, (plain, simple) in oracle_sizes(kelly._nlp).items():
+        print(f"{fn:<38} {plain:>8} {simple:>8} {plain / simple:>7.2f}")
+    print(f"\n{'kelly2017 HS-25 KKT system':<38} {'size':>8}")
+    for what, n in kkt_size(kelly).items():
+        print(f"{what:<38} {n:>8}")
+    print_settings(args.repeat)
     jobs = [("kelly2017", "hermite_simpson", 25)] if args.quick else (
         [("kelly2017", m, n) for m, n in CASES] + [("seed_c", "hermite_simpson", 25),
                                                   ("seed_periodic", "hermite_simpson", 25)])

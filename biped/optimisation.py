@@ -148,6 +148,9 @@ FAST_SOLVE_OPTIONS: dict[str, Any] = {
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.fast_step_computation": "yes",
 }
+#: ... and of its warm starts: the adaptive barrier update (quality function), one iteration fewer
+#: from a neighbouring solution (kelly2017 HS-25 from ratio 1: 4 -> 3 at 1.05, 8 -> 7 at 0.8, 6 -> 5 at 1.25).
+FAST_WARM_OPTIONS: dict[str, Any] = {"ipopt.mu_strategy": "adaptive"}
 
 
 def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -173,6 +176,8 @@ def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None 
             "ipopt.warm_start_slack_bound_push": 1e-8,
             "ipopt.warm_start_mult_bound_push": 1e-8,
         })
+        if config.fast_solve:
+            opts.update(FAST_WARM_OPTIONS)
     opts.update(extra or {})
     return opts
 
