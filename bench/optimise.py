@@ -131,13 +131,16 @@ def ipopt_split(problem) -> dict[str, float]:
     return {label: found.get(key, float("nan")) for key, label in _SPLIT.items()}
 
 
-def settings_rows(repeat: int) -> list[dict]:
-    """kelly2017 HS-25 with ``fast_solve`` off and on: CPU medians of cold and warm (ratio 1.05) solves."""
+def settings_rows(repeat: int, compiled: bool) -> list[dict]:
+    """kelly2017 HS-25 with ``fast_solve`` off and on (and compiled): CPU medians of cold and warm (ratio 1.05) solves."""
     from biped.optimisation import StepProblem, preset
 
     rows = []
-    for fast in (False, True):
-        problem = StepProblem(preset("kelly2017", fast_solve=fast), solver_options={"record_time": True})
+    for fast, comp in [(False, False), (True, False)] + ([(True, True)] if compiled else []):
+        t0 = time.perf_counter()
+        problem = StepProblem(preset("kelly2017", fast_solve=fast), solver_options={"record_time": True},
+                              compiled=comp)
+        build = time.perf_counter() - t0
         cold, warm = [], []
         for _ in range(repeat):
             gait = problem.solve(check=False)
@@ -145,22 +148,23 @@ def settings_rows(repeat: int) -> list[dict]:
         for _ in range(repeat):
             again = problem.solve(check=False, ratio=1.05, warm_start=gait)
             warm.append(problem._solver(True).stats()["t_proc_total"])
-        rows.append({"fast_solve": fast, "cost": gait.cost, "iter": gait.iterations, "warm_iter": again.iterations,
+        rows.append({"label": "fast_solve on" + (", compiled" if comp else "") if fast else "fast_solve off (before)",
+                     "build": build, "cost": gait.cost, "iter": gait.iterations, "warm_iter": again.iterations,
                      "cold_cpu": statistics.median(cold), "warm_cpu": statistics.median(warm),
                      "split": ipopt_split(problem)})
     return rows
 
 
-def print_settings(repeat: int) -> None:
-    rows = settings_rows(repeat)
-    print(f"\n{'kelly2017 HS-25':<22} {'cost':>18} {'iter':>5} {'cold cpu ms':>12} {'warm it':>8} {'warm cpu ms':>12}")
+def print_settings(repeat: int, compiled: bool) -> None:
+    rows = settings_rows(repeat, compiled)
+    print(f"\n{'kelly2017 HS-25':<26} {'build s':>8} {'cost':>18} {'iter':>5} {'cold cpu ms':>12} {'warm it':>8} "
+          f"{'warm cpu ms':>12}")
     for r in rows:
-        label = "fast_solve on" if r["fast_solve"] else "fast_solve off (before)"
-        print(f"{label:<22} {r['cost']:>18.12f} {r['iter']:>5} {1e3 * r['cold_cpu']:>12.1f} {r['warm_iter']:>8} "
-              f"{1e3 * r['warm_cpu']:>12.1f}")
-    print(f"{'IPOPT timing statistics, one cold solve [ms]':<46} {'off':>8} {'on':>8}")
+        print(f"{r['label']:<26} {r['build']:>8.2f} {r['cost']:>18.12f} {r['iter']:>5} {1e3 * r['cold_cpu']:>12.1f} "
+              f"{r['warm_iter']:>8} {1e3 * r['warm_cpu']:>12.1f}")
+    print(f"{'IPOPT timing statistics, one cold solve [ms]':<46}" + "".join(f" {n:>9}" for n in ("off", "on", "compiled")[:len(rows)]))
     for label in _SPLIT.values():
-        print(f"{label:<46} {1e3 * rows[0]['split'][label]:>8.1f} {1e3 * rows[1]['split'][label]:>8.1f}")
+        print(f"{label:<46}" + "".join(f" {1e3 * r['split'][label]:>9.0f}" for r in rows))
 
 
 def run(name: str, method: str, nodes: int, repeat: int) -> dict:
@@ -237,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="kelly2017 Hermite-Simpson N=25 only")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--no-cli", action="store_true", help="skip timing the command-line process")
+    ap.add_argument("--compiled", action="store_true",
+                    help="also the compiled oracle (StepProblem(compiled=True); the first run compiles, ~20-45 s)")
     ap.add_argument("--baseline", metavar="REV", help="git revision of the old implementation to compare with")
     args = ap.parse_args(argv)
     print(f"{'expression':<38} {'old':>8} {'new':>8} {'old/new':>7}")
@@ -251,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{'kelly2017 HS-25 KKT system':<38} {'size':>8}")
     for what, n in kkt_size(kelly).items():
         print(f"{what:<38} {n:>8}")
-    print_settings(args.repeat)
+    print_settings(args.repeat, args.compiled)
     jobs = [("kelly2017", "hermite_simpson", 25)] if args.quick else (
         [("kelly2017", m, n) for m, n in CASES] + [("seed_c", "hermite_simpson", 25),
                                                   ("seed_periodic", "hermite_simpson", 25)])

@@ -10,12 +10,15 @@ half of IPOPT's evaluation time), serialized into the on-disk cache under
 the NLP's key (:func:`simplified_oracle`), so later builds load them instead
 of differentiating again.
 
-With ``compiled=True`` :func:`ipopt` instead generates their C code once
-(``nlpsol.generate_dependencies``), compiles it with ``gcc -O1 -shared`` and
-keeps the library in the on-disk cache, keyed by a hash of the serialized
-NLP graph (which contains every constant of it), the CasADi version and the
-compiler flags.  Later builds, in this or any other process, load the
-library and never differentiate again.  Without a C compiler (or with
+With ``compiled=True`` :func:`ipopt` instead generates the C code of the
+simplified functions once (:class:`casadi.CodeGenerator`), compiles it with
+``gcc -O1 -shared`` (kelly2017 HS-25: about 45 s on this machine's 2 cores)
+and keeps the library in the on-disk cache, keyed by a hash of the
+serialized NLP graph (which contains every constant of it), the CasADi
+version and the compiler flags.  Later builds, in this or any other
+process, load the library and never differentiate again.  (C generated from
+the MX graph itself, CasADi's ``generate_dependencies``, evaluated the
+derivatives through its maps about 3x slower than the virtual machine.)  Without a C compiler (or with
 ``BIPED_NO_JIT=1``) the NLP is expanded to CasADi's SX virtual machine
 instead, with a one-line notice: the same numbers, slower.
 """
@@ -55,21 +58,33 @@ def _notice(message: str) -> None:
     warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
+_ORACLE_NAMES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
+
+
 def _build_library(nlp: dict[str, Any], lib: Path, cc: str) -> None:
     import casadi as ca
 
-    symbolic = ca.nlpsol("nlp", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    fns = simplified_oracle(nlp)
     with tempfile.TemporaryDirectory() as tmp:
-        cwd = os.getcwd()
-        try:  # generate_dependencies writes into the working directory
-            os.chdir(tmp)
-            symbolic.generate_dependencies("nlp.c")
-        finally:
-            os.chdir(cwd)
-        out = Path(tmp) / "nlp.so"
-        subprocess.run([cc, *FLAGS, "-o", str(out), str(Path(tmp) / "nlp.c")],
+        gen = ca.CodeGenerator("oracle.c")
+        for key in _ORACLE_NAMES:
+            gen.add(fns[key])
+        gen.generate(tmp + os.sep)
+        out = Path(tmp) / "oracle.so"
+        subprocess.run([cc, *FLAGS, "-o", str(out), str(Path(tmp) / "oracle.c")],
                        check=True, capture_output=True, timeout=600)
         write_entry(lib, out.read_bytes())
+
+
+def _library_solver(name: str, nlp: dict[str, Any], lib: Path, options: dict[str, Any]) -> Any:
+    """IPOPT with the derivatives from the compiled ``lib`` (cost and constraints stay in SX: ``nlpsol``
+    differentiates them once for its own bookkeeping, which an external function does not allow)."""
+    import casadi as ca
+
+    x, p = simplified_oracle(nlp)["nlp"].sx_in()
+    f, g = simplified_oracle(nlp)["nlp"](x, p)
+    custom = {key: ca.external(_ORACLE_NAMES[key], str(lib)) for key in ("grad_f", "jac_g", "hess_lag")}
+    return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**options, **custom})
 
 
 _ORACLE_FORMAT = b"biped-oracle-1\n"
@@ -166,7 +181,8 @@ def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: 
     options : dict
         ``nlpsol`` options (IPOPT options as ``"ipopt.<name>"``).
     compiled : bool
-        Use (and if needed build) the compiled oracle library.
+        Use (and if needed build) the compiled library of the simplified
+        oracle functions.
     expand : bool
         Without the library: expand the MX graph to SX (default; measured
         faster for every transcription) or leave it in MX.
@@ -188,11 +204,11 @@ def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: 
         if compiled:
             _notice("no C compiler found ($CC, gcc, cc): the NLP runs in CasADi's virtual machine")
         return _vm_solver(name, nlp, options, expand, simplify)
-    lib = cache_dir() / "compiled" / f"nlp-{nlp_key(nlp)}.so"
+    lib = cache_dir() / "compiled" / f"oracle-{nlp_key(nlp)}.so"
     try:
         if read_entry(lib) is None:
             _build_library(nlp, lib, cc)
-        return ca.nlpsol(name, "ipopt", str(lib), options)
+        return _library_solver(name, nlp, lib, options)
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         _notice(f"compiling the NLP failed ({type(exc).__name__}: {str(exc)[:80]}); "
                 "using CasADi's virtual machine")

@@ -58,7 +58,7 @@ def test_damaged_compiled_nlp_is_detected_and_rebuilt(tmp_path, how):
     first, err = _solve(tmp_path)
     assert first["ok"] and first["x"] == pytest.approx([1.0, 1.0], abs=1e-6), first
     assert "virtual machine" not in err, err  # the compiled path was taken, not the fallback
-    (lib,) = (tmp_path / "compiled").glob("nlp-*.so")
+    (lib,) = (tmp_path / "compiled").glob("oracle-*.so")
     good = lib.read_bytes()
     _damage(lib, how)
     hurt, err = _solve(tmp_path)
