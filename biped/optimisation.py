@@ -28,7 +28,9 @@ Collocation writes the dynamics in inverse-dynamics form: the accelerations
 model of :mod:`biped.compact`; no inverse of ``M`` is needed.  Every
 nonlinear row is one small CasADi Function of one node or one interval,
 mapped over the grid; IPOPT's oracle functions (cost, constraints and their
-derivatives) are generated as C, compiled and cached on disk
+derivatives) run in CasADi's SX virtual machine, simplified by
+common-subexpression elimination and cached on disk for the configs with
+``fast_solve`` (kelly2017, human), or compiled to C with ``compiled=True``
 (:mod:`biped.nlpsolver`).
 
 The NLP's vectors have named layouts (:class:`biped.layout.Layout`):
@@ -137,9 +139,11 @@ class OptimisationError(RuntimeError):
 
 
 # ==================================================================== options
-#: IPOPT's barrier parameter at the start of a warm start.  Smaller is not
-#: better in general: 1e-7 (tol/10) saves one iteration of kelly2017 HS-25 at
-#: ratio 1 -> 1.05 (3 instead of 4) and two at 0.8, but costs three at 1.25 (9 instead of 6).
+#: IPOPT's barrier parameter at the start of a warm start.  Measured and not
+#: taken: 1e-7 (tol/10) saves one iteration of kelly2017 HS-25 at ratio 1 -> 1.05
+#: (3 instead of 4) but costs three at 1.25 (9 instead of 6); the adaptive
+#: barrier update saves one at 1.05, 0.8 and 1.25 but moves two of the
+#: co-design chapter's multi-start candidates to the other optimum at r = 2.
 WARM_MU_INIT = 1e-5
 
 #: IPOPT options of :attr:`StepConfig.fast_solve` (KKT solves without MUMPS's scaling and residual checks).
@@ -148,9 +152,7 @@ FAST_SOLVE_OPTIONS: dict[str, Any] = {
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.fast_step_computation": "yes",
 }
-#: ... and of its warm starts: the adaptive barrier update (quality function), one iteration fewer
-#: from a neighbouring solution (kelly2017 HS-25 from ratio 1: 4 -> 3 at 1.05, 8 -> 7 at 0.8, 6 -> 5 at 1.25).
-FAST_WARM_OPTIONS: dict[str, Any] = {"ipopt.mu_strategy": "adaptive"}
+
 
 
 def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -176,8 +178,6 @@ def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None 
             "ipopt.warm_start_slack_bound_push": 1e-8,
             "ipopt.warm_start_mult_bound_push": 1e-8,
         })
-        if config.fast_solve:
-            opts.update(FAST_WARM_OPTIONS)
     opts.update(extra or {})
     return opts
 
@@ -200,8 +200,10 @@ class StepProblem:
     solver_options : dict, optional
         Extra ``nlpsol`` options (``{"ipopt.print_level": 5}`` ...).
     compiled : bool
-        Compile IPOPT's oracle functions to C (cached on disk).  The default
-        ``False`` expands them to CasADi's SX virtual machine.
+        Compile IPOPT's oracle functions to C (cached on disk; the first
+        build of an NLP takes tens of seconds).  The default ``False``
+        expands them to CasADi's SX virtual machine (simplified when the
+        config has ``fast_solve``).
     expand : bool
         Deprecated, no effect (the NLP is compiled or expanded anyway).
 

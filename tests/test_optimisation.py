@@ -426,7 +426,7 @@ def test_ratio_design_rejects_bad_bounds(kwargs, message):
 
 # ------------------------------------------------------ IPOPT options
 def test_fast_solve_gives_the_same_optimum_and_iterations():
-    from biped.optimisation import FAST_SOLVE_OPTIONS, FAST_WARM_OPTIONS, solver_options
+    from biped.optimisation import FAST_SOLVE_OPTIONS, solver_options
 
     fast_cfg = preset("kelly2017", nodes=10)
     assert fast_cfg.fast_solve and not preset("seed_c").fast_solve
@@ -434,9 +434,7 @@ def test_fast_solve_gives_the_same_optimum_and_iterations():
         opts = solver_options(fast_cfg, warm)
         assert all(opts[k] == v for k, v in FAST_SOLVE_OPTIONS.items())
         assert not set(FAST_SOLVE_OPTIONS) & set(solver_options(fast_cfg.with_(fast_solve=False), warm))
-        assert (opts.get("ipopt.mu_strategy") == "adaptive") == warm  # the adaptive barrier for warm starts only
-        assert solver_options(fast_cfg, warm, {"ipopt.mu_strategy": "monotone"})["ipopt.mu_strategy"] == "monotone"
-    assert set(FAST_WARM_OPTIONS) <= set(solver_options(fast_cfg, True))
+        assert solver_options(fast_cfg, warm, {"ipopt.mu_strategy": "adaptive"})["ipopt.mu_strategy"] == "adaptive"
     fast = StepProblem(fast_cfg).solve()
     slow = StepProblem(fast_cfg.with_(fast_solve=False)).solve()
     assert fast.cost == pytest.approx(slow.cost, rel=1e-8) and abs(fast.iterations - slow.iterations) <= 1
@@ -445,6 +443,6 @@ def test_fast_solve_gives_the_same_optimum_and_iterations():
     fast_warm = StepProblem(fast_cfg).solve(ratio=1.1, warm_start=fast)
     slow_warm = StepProblem(fast_cfg.with_(fast_solve=False)).solve(ratio=1.1, warm_start=slow)
     assert fast_warm.stats["warm_start"] and slow_warm.stats["warm_start"]
-    assert fast_warm.cost == pytest.approx(slow_warm.cost, rel=1e-7) and fast_warm.iterations <= slow_warm.iterations
+    assert fast_warm.cost == pytest.approx(slow_warm.cost, rel=1e-7) and fast_warm.iterations == slow_warm.iterations
     with pytest.raises(ValueError, match="fast_solve"):
         preset("kelly2017", fast_solve="yes")
