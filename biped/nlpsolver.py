@@ -11,8 +11,9 @@ the NLP's key (:func:`simplified_oracle`), so later builds load them instead
 of differentiating again.
 
 With ``compiled=True`` :func:`ipopt` instead generates the C code of the
-simplified functions once (:class:`casadi.CodeGenerator`), compiles it with
-``gcc -O1 -shared`` (kelly2017 HS-25: about 45 s on this machine's 2 cores)
+simplified derivative functions once (:class:`casadi.CodeGenerator`),
+compiles it with ``gcc -O1 -shared`` (kelly2017 HS-25: 20-45 s on this
+machine's 2 shared cores)
 and keeps the library in the on-disk cache, keyed by a hash of the
 serialized NLP graph (which contains every constant of it), the CasADi
 version and the compiler flags.  Later builds, in this or any other
@@ -76,18 +77,30 @@ def _build_library(nlp: dict[str, Any], lib: Path, cc: str) -> None:
         write_entry(lib, out.read_bytes())
 
 
-def _library_solver(name: str, nlp: dict[str, Any], lib: Path, options: dict[str, Any]) -> Any:
-    """IPOPT with the derivatives from the compiled ``lib`` (cost and constraints stay in SX: ``nlpsol``
-    differentiates them once for its own bookkeeping, which an external function does not allow)."""
+def _custom_solver(name: str, nlp_fn: Any, custom: dict[str, Any], options: dict[str, Any]) -> Any:
+    """IPOPT on the SX NLP ``nlp_fn: (x, p) -> (f, g)`` with the given derivative functions.
+
+    The cost and constraints stay SX expressions even with compiled
+    derivatives: ``nlpsol`` differentiates them once for its own
+    bookkeeping, which an external function does not allow.
+    """
     import casadi as ca
 
-    x, p = simplified_oracle(nlp)["nlp"].sx_in()
-    f, g = simplified_oracle(nlp)["nlp"](x, p)
-    custom = {key: ca.external(_ORACLE_NAMES[key], str(lib)) for key in ("grad_f", "jac_g", "hess_lag")}
+    x, p = nlp_fn.sx_in()
+    f, g = nlp_fn(x, p)
     return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**options, **custom})
 
 
-_ORACLE_FORMAT = b"biped-oracle-1\n"
+def _library_solver(name: str, nlp: dict[str, Any], lib: Path, options: dict[str, Any]) -> Any:
+    """IPOPT with the derivatives from the compiled library ``lib``."""
+    import casadi as ca
+
+    custom = {key: ca.external(fn, str(lib)) for key, fn in _ORACLE_NAMES.items()}
+    return _custom_solver(name, simplified_oracle(nlp)["nlp"], custom, options)
+
+
+_ORACLE_FORMAT = b"biped-oracle-2\n"
+_ORACLE_PARTS = ("nlp", "grad_f", "jac_g", "hess_lag")
 
 
 def _derivatives(nlp: dict[str, Any]) -> dict[str, Any]:
@@ -135,23 +148,24 @@ _MEMO: dict[str, dict[str, Any]] = {}
 
 
 def _load_or_build(key: str, nlp: dict[str, Any]) -> dict[str, Any]:
+    import json
     import zlib
 
     import casadi as ca
 
     entry = cache_dir() / f"derivation-oracle-{key}.bin"
     data = read_entry(entry)
-    if data is not None and data.startswith(_ORACLE_FORMAT):
+    if data is not None:
         try:
-            parts = zlib.decompress(data[len(_ORACLE_FORMAT):]).decode().split("\n\n")
-            names = ("nlp", "grad_f", "jac_g", "hess_lag")
-            if len(parts) == len(names):
-                return {n: ca.Function.deserialize(s) for n, s in zip(names, parts)}
-        except (zlib.error, UnicodeDecodeError, RuntimeError):
+            if data.startswith(_ORACLE_FORMAT):
+                parts = json.loads(zlib.decompress(data[len(_ORACLE_FORMAT):]))
+                if isinstance(parts, dict) and set(parts) == set(_ORACLE_PARTS):
+                    return {n: ca.Function.deserialize(parts[n]) for n in _ORACLE_PARTS}
+        except (zlib.error, ValueError, TypeError, RuntimeError):
             pass
         warn_cache(f"cache entry {entry} cannot be read as an NLP oracle; rebuilding it")
     fns = _derivatives(nlp)
-    text = "\n\n".join(fns[n].serialize() for n in ("nlp", "grad_f", "jac_g", "hess_lag"))
+    text = json.dumps({n: fns[n].serialize() for n in _ORACLE_PARTS})
     write_entry(entry, _ORACLE_FORMAT + zlib.compress(text.encode(), 1))
     return fns
 
@@ -163,10 +177,7 @@ def _vm_solver(name: str, nlp: dict[str, Any], options: dict[str, Any], expand: 
     if not (expand and simplify):
         return ca.nlpsol(name, "ipopt", nlp, {**options, "expand": expand})
     fns = simplified_oracle(nlp)
-    x, p = fns["nlp"].sx_in()
-    f, g = fns["nlp"](x, p)
-    custom = {k: fns[k] for k in ("grad_f", "jac_g", "hess_lag")}
-    return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**options, **custom})
+    return _custom_solver(name, fns["nlp"], {k: fns[k] for k in _ORACLE_NAMES}, options)
 
 
 def ipopt(name: str, nlp: dict[str, Any], options: dict[str, Any], *, compiled: bool = True,

@@ -131,3 +131,13 @@ def test_damaged_oracle_entry_is_rebuilt_with_one_warning(tmp_path, monkeypatch)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CacheWarning)
         nlpsolver.simplified_oracle(nlp)  # the rebuilt entry reads without a warning
+    # an intact entry of another format (an older version wrote it) is rebuilt too
+    from biped.cache import write_entry
+
+    write_entry(entry, b"biped-oracle-1\nnot this version's")
+    nlpsolver._MEMO.clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        nlpsolver.simplified_oracle(nlp)
+    assert any("cannot be read as an NLP oracle" in str(w.message) for w in caught)
+    assert entry.read_bytes() == good
