@@ -1,6 +1,6 @@
 """Benchmark of the step optimisation: expression sizes, cold and warm solves, IPOPT's time split.
 
-    .venv/bin/python bench/optimise.py [--quick] [--repeat 7] [--baseline 68446b5]
+    .venv/bin/python bench/optimise.py [--quick] [--repeat 7] [--compiled] [--baseline 68446b5]
 
 Prints these tables:
 
@@ -11,15 +11,16 @@ Prints these tables:
    simplified by common-subexpression elimination
    (:func:`biped.nlpsolver.simplified_oracle`, ``StepConfig.fast_solve``);
    the size of IPOPT's KKT system;
-1b. kelly2017 HS-25 with ``fast_solve`` off (the settings before) and on
-   (the default of the preset): cold and warm CPU medians, iterations, cost,
-   and IPOPT's own timing statistics of one cold solve (evaluation,
-   symbolic and numeric KKT factorisation with its solves, the rest);
-2. per preset, method and N: build time, cost (∫½Σu² dt), iterations, cold
+2. kelly2017 HS-25 with ``fast_solve`` off (the settings before) and on
+   (the default of the preset), and with ``--compiled`` also compiled:
+   build time, cold and warm CPU medians, iterations, cost, and IPOPT's own
+   timing statistics of one cold solve (evaluation, symbolic and numeric
+   KKT factorisation with its solves);
+3. per preset, method and N: build time, cost (∫½Σu² dt), iterations, cold
    and warm (tibia/femur ratio 1.05 from the ratio-1 solution) solve time
    (medians of ``--repeat`` solves), the share of IPOPT's wall time spent in
    function evaluation, defect and re-simulation error;
-3. with ``--baseline REV``: the same kelly2017 HS-25 row for the package at
+4. with ``--baseline REV``: the same kelly2017 HS-25 row for the package at
    git revision REV (extracted to a temporary directory and run in a
    subprocess), and the ratios new/old.
 
