@@ -12,7 +12,9 @@ cost 195.39521850638556 to 1e-6 relative.  Three rows, each a median of
   (same optimum; does another ordering and size help MUMPS?);
 * ``fatrop / stage``: fatrop on the stage-ordered NLP (``structure_detection
   = "manual"``); fatrop takes no multipliers from CasADi, so its warm start is
-  primal only (small ``mu_init`` and ``bound_push``).
+  primal only (small ``mu_init`` and ``bound_push``);
+* ``... / compr.``: both on the compressed Hermite–Simpson form (midpoint
+  states eliminated: 10 controls and 10 rows fewer per stage).
 
 Agreement is with the reference's optimum (cold: ratio 1; warm: ratio 1.05):
 relative cost difference and the largest state and input differences.  Every
@@ -49,7 +51,8 @@ def run(kind: str, nodes: int, repeat: int) -> dict[str, Any]:
     if kind == "ipopt / block":
         problem: Any = StepProblem(cfg, solver_options=opts)
     else:
-        problem = StagewiseProblem(cfg, solver=kind.split(" /")[0], solver_options=opts)
+        problem = StagewiseProblem(cfg, solver=kind.split(" /")[0], compressed=kind.endswith("compr."),
+                                   solver_options=opts)
     cold = [_timed(problem.solve, lambda: problem._solver(False)) for _ in range(repeat)]
     gait = cold[-1][0]
     warm = [_timed(problem.solve, lambda: problem._solver(True), ratio=1.05, warm_start=gait)
@@ -80,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nodes", type=int, default=25)
     args = ap.parse_args(argv)
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    rows = [run(kind, args.nodes, args.repeat) for kind in ("ipopt / block", "ipopt / stage", "fatrop / stage")]
+    kinds = ("ipopt / block", "ipopt / stage", "ipopt / compr.", "fatrop / stage", "fatrop / compr.")
+    rows = [run(kind, args.nodes, args.repeat) for kind in kinds]
     ref = rows[0]
     head = (f"{'solver / NLP':<15} {'n_w':>5} {'n_g':>5} {'cold ms':>8} {'cpu':>6} {'it':>3} {'warm ms':>8} "
             f"{'cpu':>6} {'it':>3} {'cost':>18} {'d cost':>8} {'d x':>8} {'d u':>8} {'warm d':>8}  verified")
@@ -99,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.nodes == 25:
         rel = abs(ref["cold"].cost - REFERENCE_COST) / REFERENCE_COST
         print(f"reference cost {ref['cold'].cost:.11f} vs issue 10's {REFERENCE_COST} (rel. {rel:.1e})")
-    fat = rows[-1]
+    fat = rows[3]
     sp = fat["split"]
     its = fat["cold"].iterations
     print(f"\nfatrop cold solve, its own split: total {1e3 * sp['total']:.1f} ms = search direction "

@@ -83,6 +83,9 @@ class StageLayout:
         Number of intervals (stages ``0 .. N``).
     n_u : int
         Number of inputs (actuated joints).
+    compressed : bool
+        Compressed Hermite–Simpson: no midpoint-state field ``Xm`` (the
+        midpoint state is the Hermite interpolant of the stage's variables).
 
     Attributes
     ----------
@@ -95,13 +98,14 @@ class StageLayout:
     size : int
     """
 
-    def __init__(self, N: int, n_u: int) -> None:
-        self.N, self.n_u = int(N), int(n_u)
+    def __init__(self, N: int, n_u: int, compressed: bool = False) -> None:
+        self.N, self.n_u, self.compressed = int(N), int(n_u), bool(compressed)
         self.state, self.control, self.last_control = Layout(), Layout(), Layout()
         for name, rows in (("X", 10), ("A", 5), ("Z", 10)):
             self.state.add(name, rows)
         for name, rows in (("U", n_u), ("Xm", 10), ("Um", n_u), ("Am", 5), ("An", 5)):
-            self.control.add(name, rows)
+            if not (compressed and name == "Xm"):
+                self.control.add(name, rows)
         self.last_control.add("U", n_u)
         self.nx = [self.state.size] * (N + 1)
         self.nu = [self.control.size] * N + [self.last_control.size]
@@ -135,7 +139,8 @@ class StageLayout:
                                          ("Z", "X", np.zeros(N + 1, int), False), ("U", "U", nodes, True),
                                          ("Xm", "Xm", mids, True), ("Um", "Um", mids, True),
                                          ("Am", "Am", mids, True), ("An", "A", mids + 1, False)):
-            out.append((self.gather(name), block, at, primary))
+            if name in self.state or name in self.control:
+                out.append((self.gather(name), block, at, primary))
         return out
 
     def from_step(self, w: np.ndarray, step_layout: Layout) -> np.ndarray:
@@ -157,7 +162,11 @@ class StageLayout:
         return v
 
     def to_step(self, v: np.ndarray, step_layout: Layout) -> np.ndarray:
-        """The StepProblem vector of a stage-ordered vector (the copies ``Z``, ``An`` are not read)."""
+        """The StepProblem vector of a stage-ordered vector (the copies ``Z``, ``An`` are not read).
+
+        With ``compressed`` the block ``Xm`` is left zero (it is an expression
+        of the stage variables: :func:`stage_nlp`'s ``midpoints``).
+        """
         w = step_layout.zeros()
         for idx, block, at, primary in self._pairs():
             if primary:
@@ -191,9 +200,22 @@ def _node_functions(config: Any, actuated: tuple[int, ...]) -> tuple[Any, Any, l
     return node, path, groups
 
 
-def _gap_function() -> Any:
-    """``gap(X, A, An, Xm, Am, h) -> (X_next, hermite_midpoint_rows)`` of one interval (linear)."""
+def _gap_function(compressed: bool) -> Any:
+    """``gap(X, A, An, Xm, Am, h) -> (X_next, hermite_midpoint_rows)`` of one interval (linear).
+
+    Compressed: ``gap(X, A, An, Am, h) -> (X_next, Xm)``, the midpoint state the
+    cubic Hermite interpolant ``(X + X_next)/2 + h/8 (f - f_next)``.
+    """
     import casadi as ca
+
+    if compressed:
+        X, A, An, Am, h = (ca.SX.sym(n, r) for n, r in (("X", 10), ("A", 5), ("An", 5), ("Am", 5), ("h", 1)))
+        q, dq = X[:5], X[5:]
+        dq1 = dq + h / 6 * (A + 4 * Am + An)
+        dqm = (dq + dq1) / 2 + h / 8 * (A - An)
+        q1 = q + h / 6 * (dq + 4 * dqm + dq1)
+        Xm = ca.vertcat((q + q1) / 2 + h / 8 * (dq - dq1), dqm)
+        return ca.Function("stage_gap", [X, A, An, Am, h], [ca.vertcat(q1, dq1), Xm])
 
     X, A, An, Xm, Am, h = (ca.SX.sym(n, r) for n, r in (("X", 10), ("A", 5), ("An", 5), ("Xm", 10),
                                                           ("Am", 5), ("h", 1)))
@@ -281,7 +303,7 @@ def _path_rows(stage: _Stage, out: Any, groups: list, col: int, where: str, node
         stage.add(out[offset:offset + n, col], rows.lower, rows.upper, _tag(rows.labels, where))
 
 
-def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout) -> dict[str, Any]:
+def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout, *, compressed: bool = False) -> dict[str, Any]:
     """The stage-wise Hermite–Simpson NLP of one walking step.
 
     Parameters
@@ -292,6 +314,11 @@ def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout) -> dic
         The actuated joints.
     parameters : biped.layout.Layout
         The NLP parameter vector's layout (:attr:`StepProblem.parameters`).
+    compressed : bool
+        Separated form (default, the StepProblem's: midpoint states are
+        variables, with the Hermite midpoint rows) or compressed form (the
+        midpoint state is the Hermite interpolant: 10 variables and 10 rows
+        fewer per stage; same optimum, other iterates).
 
     Returns
     -------
@@ -299,12 +326,13 @@ def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout) -> dic
         ``nlp`` (``x``, ``p``, ``f``, ``g`` as CasADi MX), ``layout``
         (:class:`StageLayout`), ``lbg``, ``ubg``, ``lbx``, ``ubx`` (ndarrays),
         ``labels`` (one per row), ``dims`` (fatrop's ``N``, ``nx``, ``nu``,
-        ``ng``: rows per stage besides the gap closing).
+        ``ng``: rows per stage besides the gap closing) and ``midpoints``, a
+        Function ``(w, P) -> Xm`` (10, N) of the midpoint states.
     """
     import casadi as ca
 
     _check(config)
-    N, lay = config.nodes, StageLayout(config.nodes, len(actuated))
+    N, lay = config.nodes, StageLayout(config.nodes, len(actuated), compressed)
     w, P = ca.MX.sym("w", lay.size), ca.MX.sym("P", parameters.size)
     PV = parameters.views(P)
     p, h = PV["walker"], PV["duration"] / N
@@ -313,52 +341,72 @@ def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout) -> dic
         idx = lay.gather(name)
         return ca.reshape(w[idx.ravel().tolist()], idx.shape[1], idx.shape[0])
 
-    X, A, Z, U, Xm, Um, Am, An = map(field, ("X", "A", "Z", "U", "Xm", "Um", "Am", "An"))
+    v = {name: field(name) for name in ("X", "A", "Z", "U", "Um", "Am", "An")}
+    X, A, Am, An = v["X"], v["A"], v["Am"], v["An"]
+    gap = _gap_function(compressed).map("gaps", "serial", N, [4 if compressed else 5], [])
+    if compressed:
+        v["X1"], v["Xm"] = gap(X[:, :N], A[:, :N], An, Am, h)
+    else:
+        v["Xm"] = field("Xm")
+        v["X1"], v["mid"] = gap(X[:, :N], A[:, :N], An, v["Xm"], Am, h)
     node, path, groups = _node_functions(config, tuple(actuated))
-    res, L = node.map("nodes", "serial", N + 1, [3], [])(X, A, U, p)
-    res_m, L_m = node.map("mids", "serial", N, [3], [])(Xm, Am, Um, p)
-    X1, mid = _gap_function().map("gaps", "serial", N, [5], [])(X[:, :N], A[:, :N], An, Xm, Am, h)
-    out = path.map("path", "serial", N + 1, [3], [])(X, A, U, p) if groups else None
-    out_m = path.map("path_mid", "serial", N, [3], [])(Xm, Am, Um, p) if groups else None
+    v["res"], L = node.map("nodes", "serial", N + 1, [3], [])(X, A, v["U"], p)
+    v["res_m"], L_m = node.map("mids", "serial", N, [3], [])(v["Xm"], Am, v["Um"], p)
+    if groups:
+        v["path"] = path.map("path", "serial", N + 1, [3], [])(X, A, v["U"], p)
+        v["path_m"] = path.map("path_mid", "serial", N, [3], [])(v["Xm"], Am, v["Um"], p)
     ends, end_groups = _ends_function(config)
-    end_rows = ends(Z[:, N], X[:, N], p, PV["step_length"], PV["start_state"], PV["end_state"])
+    v["ends"] = ends(v["Z"][:, N], X[:, N], p, PV["step_length"], PV["start_state"], PV["end_state"])
+    rows = _stage_rows(v, groups, end_groups, lay)
+    weights = ca.DM(np.r_[1.0, np.full(N - 1, 2.0), 1.0])
+    f = h / 6 * (L @ weights + 4 * ca.sum2(L_m))
+    lbx, ubx = _variable_bounds(config, lay)
+    return {"nlp": {"x": w, "p": P, "f": f, "g": ca.vertcat(*rows["g"])}, "layout": lay, "labels": rows["labels"],
+            "lbg": np.array(rows["lbg"]), "ubg": np.array(rows["ubg"]), "lbx": lbx, "ubx": ubx,
+            "dims": {"N": N, "nx": lay.nx, "nu": lay.nu, "ng": rows["ng"]},
+            "midpoints": ca.Function("midpoints", [w, P], [v["Xm"]])}
+
+
+def _stage_rows(v: dict[str, Any], groups: list, end_groups: list, lay: StageLayout) -> dict[str, list]:
+    """The rows stage by stage: gap closing (``nx[k+1]`` rows, identity on ``x_{k+1}``), then the stage's own."""
+    import casadi as ca
+
+    N = lay.N
     joints = [f"tau{i + 1}" for i in range(5)]
     states = [f"q{i + 1}" for i in range(5)] + [f"dq{i + 1}" for i in range(5)]
-    g, lbg, ubg, labels, ng = [], [], [], [], []
+    gap_labels = [f"gap[{s}]" for s in states + [f"a{i + 1}" for i in range(5)] + [f"z{i + 1}" for i in range(10)]]
+    out: dict[str, list] = {"g": [], "lbg": [], "ubg": [], "labels": [], "ng": []}
+    X, A, Z = v["X"], v["A"], v["Z"]
     for k in range(N + 1):
-        if k < N:  # gap closing x_{k+1} - F(x_k, u_k), identity on x_{k+1}
-            g.append(ca.vertcat(X[:, k + 1] - X1[:, k], A[:, k + 1] - An[:, k], Z[:, k + 1] - Z[:, k]))
-            lbg += [0.0] * lay.nx[k + 1]
-            ubg += [0.0] * lay.nx[k + 1]
-            labels += _tag([f"gap[{s}]" for s in states + [f"a{i + 1}" for i in range(5)] +
-                            [f"z{i + 1}" for i in range(10)]], f"k={k}")
+        if k < N:  # x_{k+1} - F(x_k, u_k)
+            out["g"].append(ca.vertcat(X[:, k + 1] - v["X1"][:, k], A[:, k + 1] - v["An"][:, k],
+                                       Z[:, k + 1] - Z[:, k]))
+            out["lbg"] += [0.0] * lay.nx[k + 1]
+            out["ubg"] += [0.0] * lay.nx[k + 1]
+            out["labels"] += _tag(gap_labels, f"k={k}")
         st = _Stage([], [], [], [])
-        st.add(res[:, k], 0, 0, _tag([f"inverse_dynamics[{j}]" for j in joints], f"k={k}"))
+        st.add(v["res"][:, k], 0, 0, _tag([f"inverse_dynamics[{j}]" for j in joints], f"k={k}"))
         if k < N:
-            st.add(res_m[:, k], 0, 0, _tag([f"inverse_dynamics_mid[{j}]" for j in joints], f"k={k}"))
-            st.add(mid[:, k], 0, 0, _tag([f"hermite_midpoint[{s}]" for s in states], f"k={k}"))
-        if out is not None:
-            _path_rows(st, out, groups, k, f"k={k}", k, N)
+            st.add(v["res_m"][:, k], 0, 0, _tag([f"inverse_dynamics_mid[{j}]" for j in joints], f"k={k}"))
+            if "mid" in v:
+                st.add(v["mid"][:, k], 0, 0, _tag([f"hermite_midpoint[{s}]" for s in states], f"k={k}"))
+        if groups:
+            _path_rows(st, v["path"], groups, k, f"k={k}", k, N)
             if k < N:
-                _path_rows(st, out_m, groups, k, f"mid k={k}", None, N)
+                _path_rows(st, v["path_m"], groups, k, f"mid k={k}", None, N)
         if k == 0:
             st.add(Z[:, 0] - X[:, 0], 0, 0, [f"copy[z{i + 1}]" for i in range(10)])
         if k == N and end_groups:  # the boundary blocks on (Z_N = X_0, X_N): a terminal constraint
             bounds = [np.broadcast_to(np.asarray(b, float), (len(r.labels),)) for r in end_groups
                       for b in (r.lower, r.upper)]
-            st.add(end_rows, np.concatenate(bounds[0::2]), np.concatenate(bounds[1::2]),
+            st.add(v["ends"], np.concatenate(bounds[0::2]), np.concatenate(bounds[1::2]),
                    [lab for r in end_groups for lab in r.labels])
-        g += st.exprs
-        lbg += st.lower
-        ubg += st.upper
-        labels += st.labels
-        ng.append(len(st.labels))
-    weights = ca.DM(np.r_[1.0, np.full(N - 1, 2.0), 1.0])
-    f = h / 6 * (L @ weights + 4 * ca.sum2(L_m))
-    lbx, ubx = _variable_bounds(config, lay)
-    return {"nlp": {"x": w, "p": P, "f": f, "g": ca.vertcat(*g)}, "layout": lay, "labels": labels,
-            "lbg": np.array(lbg), "ubg": np.array(ubg), "lbx": lbx, "ubx": ubx,
-            "dims": {"N": N, "nx": lay.nx, "nu": lay.nu, "ng": ng}}
+        out["g"] += st.exprs
+        out["lbg"] += st.lower
+        out["ubg"] += st.upper
+        out["labels"] += st.labels
+        out["ng"].append(len(st.labels))
+    return out
 
 
 def _variable_bounds(config: Any, lay: StageLayout) -> tuple[np.ndarray, np.ndarray]:
@@ -403,6 +451,8 @@ class StagewiseProblem:
     params : Params, optional
         The nominal walker (default the config's).
     solver : {"fatrop", "ipopt"}
+    compressed : bool
+        The compressed Hermite–Simpson form (:func:`stage_nlp`).
     solver_options : dict, optional
         Extra ``nlpsol`` options (``{"fatrop.print_level": 5}``, ``{"ipopt.print_level": 5}``).
 
@@ -417,7 +467,7 @@ class StagewiseProblem:
     n_w, n_g : int
     """
 
-    def __init__(self, config: Any, params: Any = None, *, solver: str = "fatrop",
+    def __init__(self, config: Any, params: Any = None, *, solver: str = "fatrop", compressed: bool = False,
                  solver_options: dict[str, Any] | None = None) -> None:
         from .optimisation import StepProblem
         from .problems import preset
@@ -428,8 +478,10 @@ class StagewiseProblem:
         _check(self.config)
         self.solver = solver
         self.reference = StepProblem(self.config, params)
-        built = stage_nlp(self.config, self.reference.model.actuated, self.reference.parameters)
+        built = stage_nlp(self.config, self.reference.model.actuated, self.reference.parameters,
+                          compressed=compressed)
         self._nlp, self.layout, self.dims = built["nlp"], built["layout"], built["dims"]
+        self._midpoints = built["midpoints"]
         self.constraint_names = built["labels"]
         self._bounds = {k: built[k] for k in ("lbx", "ubx", "lbg", "ubg")}
         self.n_w, self.n_g = self.layout.size, len(self.constraint_names)
@@ -508,6 +560,8 @@ class StagewiseProblem:
 
         ref, v = self.reference, np.asarray(sol["x"]).ravel()
         w = self.layout.to_step(v, ref.layout)
+        if self.layout.compressed:
+            ref.layout.fill(w, "Xm", np.asarray(self._midpoints(v, P)).T)
         stats = {**stats, "return_status": str(stats.get("return_status", "unknown"))}
         # no block-ordered multipliers: the gait must not warm-start a StepProblem
         step_sol = {"x": w, "g": ref._g_fn(w, P), "f": sol["f"], "lam_x": np.zeros(0), "lam_g": np.zeros(0)}

@@ -87,3 +87,18 @@ def test_unsupported_configurations_and_warm_starts_are_refused(reference):
     sp = StagewiseProblem(preset("kelly2017", nodes=10), solver="ipopt")
     with pytest.raises(ValueError, match="warm_start must be a gait solved by this StagewiseProblem"):
         sp.solve(warm_start=reference[1])
+
+
+def test_compressed_form_has_the_same_optimum(reference):
+    """Midpoint states eliminated (the Hermite interpolant): same cost and states, 10 fewer controls per stage."""
+    _, cold, _ = reference
+    sp = StagewiseProblem("kelly2017", solver="ipopt", compressed=True)
+    assert sp.dims["nu"][0] == 18 and sp.n_w == 1354 - 250
+    gait = sp.solve()
+    assert gait.success
+    assert abs(gait.cost - cold.cost) < 1e-9 * cold.cost
+    assert np.max(np.abs(gait.x - cold.x)) < 1e-8
+    assert np.max(np.abs(gait.u_mid - cold.u_mid)) < 1e-6
+    # the midpoint states the gait reports are the interpolant's, equal to the separated form's variables
+    Xm = sp.reference.layout.extract(gait.w, "Xm")
+    assert np.max(np.abs(Xm - sp.reference.layout.extract(cold.w, "Xm"))) < 1e-8
