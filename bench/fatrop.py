@@ -21,7 +21,10 @@ relative cost difference and the largest state and input differences.  Every
 gait is verified (:func:`biped.verification.verify`); ``verified`` says
 whether the cold and the warm gait passed.  Then fatrop's own time split
 (search direction = its Riccati factorisations and solves, function
-evaluation).  The machine is shared: the load average is printed.
+evaluation).  The machine is shared: the load average is printed, and the
+CPU times are the numbers to compare under load.  Do not run it with
+``--nodes 50``: fatrop's HS-50 solve from the default guess did not return
+within 120 s (see :mod:`biped.stagewise`).
 """
 
 from __future__ import annotations
@@ -109,9 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nfatrop cold solve, its own split: total {1e3 * sp['total']:.1f} ms = search direction "
           f"{1e3 * sp['search direction']:.1f} ms ({1e3 * sp['search direction'] / its:.2f} ms per iteration) + "
           f"function evaluation {1e3 * sp['evaluation']:.1f} ms + rest")
-    print(f"{'target':<34} {'ipopt/block':>11} {'fatrop':>8} {'target':>7}")
-    print(f"{'cold solve [ms]':<34} {1e3 * ref['cold_s']:>11.1f} {1e3 * fat['cold_s']:>8.1f} {25:>7}")
-    print(f"{'warm re-solve, ratio 1.05 [ms]':<34} {1e3 * ref['warm_s']:>11.1f} {1e3 * fat['warm_s']:>8.1f} {10:>7}")
+    print(f"{'target (wall / cpu ms)':<34} {'ipopt/block':>15} {'fatrop':>15} {'fatrop/ipopt':>13} {'target':>7}")
+    for what, key, target in (("cold solve", "cold", 25), ("warm re-solve, ratio 1.05", "warm", 10)):
+        a, b = (f"{1e3 * r[key + '_s']:.1f} / {1e3 * r[key + '_cpu_s']:.1f}" for r in (ref, fat))
+        ratio = f"{fat[key + '_s'] / ref[key + '_s']:.1f} / {fat[key + '_cpu_s'] / ref[key + '_cpu_s']:.1f}"
+        print(f"{what:<34} {a:>15} {b:>15} {ratio:>13} {target:>7}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

@@ -45,6 +45,20 @@ to and from :attr:`StepProblem.layout`.  Supported: Hermite–Simpson, a fixed
 step duration, the torque-squared objective, no co-design variables (what
 issue 10's solve targets measure); anything else raises ``ValueError``.
 
+What it measured (``bench/fatrop.py``; kelly2017 HS-25, 2-core machine):
+fatrop converges from the default guess to the StepProblem's optimum
+(verified), but in 20 iterations instead of IPOPT's 15 and about 3x slower
+cold, 3-4x slower warm, far from issue 10's 25 ms / 10 ms.  Its stage-wise
+factorisation needs primal regularisation in 18 of 20 iterations where
+IPOPT's inertia test on the very same NLP needs none, and the residual of
+its first linear solves grows with the horizon (median 2e-6 for N = 10,
+4e-4 for N = 25; for N = 50 5e-1 after five refinement steps, and the solve
+did not return within 120 s): the periodicity and foot rows, terminal
+constraints, are propagated back through the walker's open-loop unstable
+dynamics (amplification about 6700 over a step).  The BLASFEO library
+shipped with CasADi 3.8.2 is built without AVX kernels, so each stage
+factorisation runs at generic-C speed.
+
 Examples
 --------
 >>> from biped.optimisation import preset
@@ -303,7 +317,8 @@ def _path_rows(stage: _Stage, out: Any, groups: list, col: int, where: str, node
         stage.add(out[offset:offset + n, col], rows.lower, rows.upper, _tag(rows.labels, where))
 
 
-def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout, *, compressed: bool = False) -> dict[str, Any]:
+def stage_nlp(config: Any, actuated: tuple[int, ...], parameters: Layout, *,
+              compressed: bool = False) -> dict[str, Any]:
     """The stage-wise Hermite–Simpson NLP of one walking step.
 
     Parameters
