@@ -24,7 +24,12 @@ whether the cold and the warm gait passed.  Then fatrop's own time split
 evaluation).  The machine is shared: the load average is printed, and the
 CPU times are the numbers to compare under load.  Do not run it with
 ``--nodes 50``: fatrop's HS-50 solve from the default guess did not return
-within 120 s (see :mod:`biped.stagewise`).
+within 120 s (see :mod:`biped.stagewise`).  CasADi's wheel ships BLASFEO
+built for the generic target (no AVX); to measure fatrop with BLASFEO built
+for the machine, copy the ``casadi`` package directory, replace its
+``libblasfeo.so*`` by ``make shared_library TARGET=X64_INTEL_HASWELL
+BLAS_API=0`` of BLASFEO 0.1.4.2 and put the copy first on ``PYTHONPATH``
+(``LD_PRELOAD`` does not reach libfatrop's own dependency).
 """
 
 from __future__ import annotations

@@ -56,8 +56,12 @@ its first linear solves grows with the horizon (median 2e-6 for N = 10,
 did not return within 120 s): the periodicity and foot rows, terminal
 constraints, are propagated back through the walker's open-loop unstable
 dynamics (amplification about 6700 over a step).  The BLASFEO library
-shipped with CasADi 3.8.2 is built without AVX kernels, so each stage
-factorisation runs at generic-C speed.
+shipped with CasADi 3.8.2 is built without AVX kernels (generic C); with
+BLASFEO 0.1.4.2 built for ``X64_INTEL_HASWELL`` in a private copy of the
+casadi package, fatrop's search direction took 2.7 instead of 6.7 ms per
+iteration and the cold solve about 100 ms, still twice IPOPT's; its
+function evaluation alone (about 30 ms, 12 ms with ``jit``) exceeds the
+25 ms target.
 
 Examples
 --------
