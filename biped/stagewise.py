@@ -49,19 +49,22 @@ What it measured (``bench/fatrop.py``; kelly2017 HS-25, 2-core machine):
 fatrop converges from the default guess to the StepProblem's optimum
 (verified), but in 20 iterations instead of IPOPT's 15 and about 3x slower
 cold, 3-4x slower warm, far from issue 10's 25 ms / 10 ms.  Its stage-wise
-factorisation needs primal regularisation in 18 of 20 iterations where
-IPOPT's inertia test on the very same NLP needs none, and the residual of
-its first linear solves grows with the horizon (median 2e-6 for N = 10,
-4e-4 for N = 25; for N = 50 5e-1 after five refinement steps, and the solve
-did not return within 120 s): the periodicity and foot rows, terminal
-constraints, are propagated back through the walker's open-loop unstable
-dynamics (amplification about 6700 over a step).  The BLASFEO library
-shipped with CasADi 3.8.2 is built without AVX kernels (generic C); with
-BLASFEO 0.1.4.2 built for ``X64_INTEL_HASWELL`` in a private copy of the
-casadi package, fatrop's search direction took 2.7 instead of 6.7 ms per
-iteration and the cold solve about 100 ms, still twice IPOPT's; its
-function evaluation alone (about 30 ms, 12 ms with ``jit``) exceeds the
-25 ms target.
+factorisation asks for primal regularisation in 18 of 20 iterations where
+IPOPT's inertia test on the very same NLP asks for none, and the residual of
+its linear solves before iterative refinement grows with the horizon
+(median 2e-6 for N = 10, 3e-4 for N = 25, 3e4 for N = 50, where the solve
+did not return within 120 s).  These residuals come with the periodicity
+block, a full-state terminal constraint (10 rows on ``X_N`` and the copy
+``Z`` of ``X_0``) that the Riccati recursion propagates back through the
+walker's open-loop unstable dynamics (amplification about 6700 over a
+step): with the same path blocks and the foot end-point rows only (2
+terminal rows) they stay below 1e-8 for N = 25 and 50, with no boundary
+block at 1e-12.  The BLASFEO library shipped with CasADi 3.8.2 is built
+without AVX kernels (generic C); with BLASFEO 0.1.4.2 built for
+``X64_INTEL_HASWELL`` in a private copy of the casadi package, fatrop's
+search direction took 2.7 instead of 6.7 ms per iteration and the cold
+solve about 100 ms, still twice IPOPT's; its function evaluation alone
+(about 30 ms, 12 ms with ``jit``) exceeds the 25 ms target.
 
 Examples
 --------
