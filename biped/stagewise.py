@@ -88,7 +88,8 @@ from .compact import compact_functions
 from .layout import Layout
 from .params import PARAM_NAMES
 
-__all__ = ["StageLayout", "StagewiseProblem", "SOLVERS", "FATROP_OPTIONS", "WARM_OPTIONS", "stage_nlp"]
+__all__ = ["StageLayout", "StagewiseProblem", "SOLVERS", "FATROP_OPTIONS", "FATROP_FLAGS", "WARM_OPTIONS",
+           "stage_nlp"]
 
 #: NLP solvers of :class:`StagewiseProblem`.
 SOLVERS: tuple[str, ...] = ("fatrop", "ipopt")
@@ -455,6 +456,9 @@ def _variable_bounds(config: Any, lay: StageLayout) -> tuple[np.ndarray, np.ndar
 #: N = 25), a wrong rank makes the stage Hessians look indefinite, and the
 #: regularised steps took 83 iterations instead of 20 (measured, kelly2017 HS-25).
 FATROP_OPTIONS: dict[str, Any] = {"print_level": 0, "linsol_lu_fact_tol": 1e-9}
+#: Fatrop's return flags (``stats["fatrop"]["return_flag"]``), reported as the gait's status.
+FATROP_FLAGS: tuple[str, ...] = ("Success", "MaxIterExceeded", "StopAtAcceptablePoint", "LocalInfeasibility",
+                                 "LineSearchFailed", "ErrorInStepComputation", "Unknown")
 #: Extra options of a warm (primal-only) re-solve, per solver.
 WARM_OPTIONS: dict[str, dict[str, Any]] = {
     "fatrop": {"fatrop.mu_init": 1e-5, "fatrop.bound_push": 1e-8},
@@ -496,7 +500,11 @@ class StagewiseProblem:
 
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+        from .problems import StepConfig
+
         self.config = preset(config) if isinstance(config, str) else config
+        if not isinstance(self.config, StepConfig):
+            raise ValueError(f"config must be a StepConfig or a preset name, got {config!r}")
         _check(self.config)
         self.solver = solver
         self.reference = StepProblem(self.config, params)
@@ -573,7 +581,9 @@ class StagewiseProblem:
         wall = time.perf_counter() - t0
         gait = self._gait(sol, P, solver.stats(), wall, stage is not None)
         if check and not gait.converged:
-            raise OptimisationError(gait.status, gait.iterations, self.reference.violations(gait.w, P), gait)
+            err = OptimisationError(gait.status, gait.iterations, self.reference.violations(gait.w, P), gait)
+            err.args = (str(err).replace("IPOPT status", f"{self.solver} status"),)  # the message names IPOPT
+            raise err
         return gait
 
     def _gait(self, sol: dict[str, Any], P: np.ndarray, stats: dict[str, Any], wall: float, warm: bool) -> Any:
@@ -584,7 +594,9 @@ class StagewiseProblem:
         w = self.layout.to_step(v, ref.layout)
         if self.layout.compressed:
             ref.layout.fill(w, "Xm", np.asarray(self._midpoints(v, P)).T)
-        stats = {**stats, "return_status": str(stats.get("return_status", "unknown"))}
+        if "fatrop" in stats:
+            flag = int(stats["fatrop"]["return_flag"])
+            stats = {**stats, "return_status": FATROP_FLAGS[flag] if 0 <= flag < len(FATROP_FLAGS) else str(flag)}
         # no block-ordered multipliers: the gait must not warm-start a StepProblem
         step_sol = {"x": w, "g": ref._g_fn(w, P), "f": sol["f"], "lam_x": np.zeros(0), "lam_g": np.zeros(0)}
         gait = ref._gait(step_sol, P, stats, wall, warm)

@@ -102,3 +102,20 @@ def test_compressed_form_has_the_same_optimum(reference):
     # the midpoint states the gait reports are the interpolant's, equal to the separated form's variables
     Xm = sp.reference.layout.extract(gait.w, "Xm")
     assert np.max(np.abs(Xm - sp.reference.layout.extract(cold.w, "Xm"))) < 1e-8
+
+
+def test_a_failed_fatrop_solve_is_reported_not_verified():
+    """An iteration limit: fatrop's flag as the status, not converged, not a result; check=True raises."""
+    from biped.optimisation import OptimisationError
+
+    sp = StagewiseProblem(preset("kelly2017", nodes=10, max_iter=3), solver="fatrop")
+    gait = sp.solve(check=False)
+    assert gait.status == "MaxIterExceeded" and not gait.converged
+    assert not gait.success and gait.reason == "not_converged"
+    with pytest.raises(OptimisationError, match=r"fatrop status 'MaxIterExceeded' after \d+ iterations"):
+        sp.solve()
+
+
+def test_bad_config_is_a_one_line_error():
+    with pytest.raises(ValueError, match="config must be a StepConfig or a preset name, got 42"):
+        StagewiseProblem(42)
