@@ -59,7 +59,9 @@ block, a full-state terminal constraint (10 rows on ``X_N`` and the copy
 walker's open-loop unstable dynamics (amplification about 6700 over a
 step): with the same path blocks and the foot end-point rows only (2
 terminal rows) they stay below 1e-8 for N = 25 and 50, with no boundary
-block at 1e-12.  The BLASFEO library shipped with CasADi 3.8.2 is built
+block at 1e-12; with the copy carrying ``X_N`` instead (the periodicity rows
+on the first stage, 10 copy rows at the last) the HS-25 solve did not
+return within 120 s.  The BLASFEO library shipped with CasADi 3.8.2 is built
 without AVX kernels (generic C); with BLASFEO 0.1.4.2 built for
 ``X64_INTEL_HASWELL`` in a private copy of the casadi package, fatrop's
 search direction took 2.7 instead of 6.7 ms per iteration and the cold
