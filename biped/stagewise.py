@@ -174,7 +174,7 @@ class StageLayout:
         ----------
         w : ndarray, shape (step_layout.size,)
         step_layout : biped.layout.Layout
-            :attr:`biped.optimisation.StepProblem.layout`.
+            :attr:`StepProblem.layout`.
 
         Returns
         -------
