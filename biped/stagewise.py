@@ -49,9 +49,10 @@ What it measured (``bench/fatrop.py``; kelly2017 HS-25, 2-core machine):
 fatrop converges from the default guess to the StepProblem's optimum
 (verified), but in 20 iterations instead of IPOPT's 15 and about 3x slower
 cold, 3-4x slower warm, far from issue 10's 25 ms / 10 ms.  Its stage-wise
-factorisation asks for primal regularisation in 18 of 20 iterations where
-IPOPT's inertia test on the very same NLP asks for none, and the residual of
-its linear solves before iterative refinement grows with the horizon
+factorisation asks for primal regularisation in 19 of 20 iterations (1 of
+14 for N = 10) where IPOPT's inertia test on the very same NLP asks for
+none, and the residual of its linear solves before iterative refinement
+grows with the horizon
 (median 2e-6 for N = 10, 3e-4 for N = 25, 3e4 for N = 50, where the solve
 did not return within 120 s).  These residuals come with the periodicity
 block, a full-state terminal constraint (10 rows on ``X_N`` and the copy
