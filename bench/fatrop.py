@@ -8,7 +8,7 @@ cost 195.39521850638556 to 1e-6 relative.  Three rows, each a median of
 ``--repeat`` solves (wall and the NLP solver's CPU time):
 
 * ``ipopt / block``: :class:`biped.optimisation.StepProblem` (the reference);
-* ``ipopt / stage``: IPOPT on the stage-ordered NLP of :mod:`biped.stagewise`
+* ``ipopt / stage``: IPOPT on the stage-ordered NLP of ``bench/stagewise.py``
   (same optimum; does another ordering and size help MUMPS?);
 * ``fatrop / stage``: fatrop on the stage-ordered NLP (``structure_detection
   = "manual"``); fatrop takes no multipliers from CasADi, so its warm start is
@@ -24,7 +24,7 @@ whether the cold and the warm gait passed.  Then fatrop's own time split
 evaluation).  The machine is shared: the load average is printed, and the
 CPU times are the numbers to compare under load.  Do not run it with
 ``--nodes 50``: fatrop's HS-50 solve from the default guess did not return
-within 120 s (see :mod:`biped.stagewise`).  CasADi's wheel ships BLASFEO
+within 120 s (see ``bench/stagewise.py``).  CasADi's wheel ships BLASFEO
 built for the generic target (no AVX); to measure fatrop with BLASFEO built
 for the machine, copy the ``casadi`` package directory, replace its
 ``libblasfeo.so*`` by ``make shared_library TARGET=X64_INTEL_HASWELL
@@ -52,7 +52,7 @@ def _timed(solve: Any, solver: Any, **kw: Any) -> tuple[Any, float, float]:
 def run(kind: str, nodes: int, repeat: int) -> dict[str, Any]:
     """One row: cold and warm medians (wall, CPU), iterations, gaits and fatrop's split."""
     from biped.optimisation import StepProblem, preset
-    from biped.stagewise import StagewiseProblem
+    from stagewise import StagewiseProblem  # bench/ is on sys.path when a bench script runs
 
     cfg = preset("kelly2017", nodes=nodes)
     opts = {"record_time": True}

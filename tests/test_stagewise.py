@@ -1,12 +1,16 @@
-"""The stage-wise step NLP (biped.stagewise): same optimum as StepProblem, a layout that round-trips."""
+"""The stage-wise step NLP of bench/stagewise.py (the fatrop experiment): same optimum as StepProblem, a layout that round-trips."""
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from biped.optimisation import StepProblem, preset
-from biped.stagewise import StageLayout, StagewiseProblem, stage_nlp
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from stagewise import StageLayout, StagewiseProblem, stage_nlp  # noqa: E402  (a benchmark's module, not the package's)
 
 
 @pytest.fixture(scope="module")
@@ -119,3 +123,8 @@ def test_a_failed_fatrop_solve_is_reported_not_verified():
 def test_bad_config_is_a_one_line_error():
     with pytest.raises(ValueError, match="config must be a StepConfig or a preset name, got 42"):
         StagewiseProblem(42)
+
+
+def test_fatrop_refuses_a_mesh_it_was_measured_to_hang_on():
+    with pytest.raises(ValueError, match="nodes=50"):
+        StagewiseProblem(preset("kelly2017", nodes=50), solver="fatrop")

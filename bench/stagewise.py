@@ -86,10 +86,10 @@ from typing import Any
 
 import numpy as np
 
-from .blocks import CONSTRAINT_KINDS, REGISTRY, EndContext, NodeContext
-from .compact import compact_functions
-from .layout import Layout
-from .params import PARAM_NAMES
+from biped.blocks import CONSTRAINT_KINDS, REGISTRY, EndContext, NodeContext
+from biped.compact import compact_functions
+from biped.layout import Layout
+from biped.params import PARAM_NAMES
 
 __all__ = ["StageLayout", "StagewiseProblem", "SOLVERS", "FATROP_OPTIONS", "FATROP_FLAGS", "WARM_OPTIONS",
            "stage_nlp"]
@@ -286,6 +286,10 @@ class _BoundRecorder:
 
 
 # ============================================================= the NLP
+#: Largest number of intervals fatrop is run on (HS-50 did not return within 120 s).
+FATROP_MAX_NODES = 25
+
+
 def _check(config: Any, design: Any = None) -> None:
     unsupported = [what for what, bad in (
         (f"method {config.method!r} (only 'hermite_simpson')", config.method != "hermite_simpson"),
@@ -498,17 +502,21 @@ class StagewiseProblem:
 
     def __init__(self, config: Any, params: Any = None, *, solver: str = "fatrop", compressed: bool = False,
                  solver_options: dict[str, Any] | None = None) -> None:
-        from .optimisation import StepProblem
-        from .problems import preset
+        from biped.optimisation import StepProblem
+        from biped.problems import preset
 
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
-        from .problems import StepConfig
+        from biped.problems import StepConfig
 
         self.config = preset(config) if isinstance(config, str) else config
         if not isinstance(self.config, StepConfig):
             raise ValueError(f"config must be a StepConfig or a preset name, got {config!r}")
         _check(self.config)
+        if solver == "fatrop" and self.config.nodes > FATROP_MAX_NODES:
+            # measured: fatrop's HS-50 solve did not return within 120 s (see the module docstring)
+            raise ValueError(f"fatrop is limited to {FATROP_MAX_NODES} intervals here (its linear solves diverge "
+                             f"with the periodicity block), got nodes={self.config.nodes}; use solver='ipopt'")
         self.solver = solver
         self.reference = StepProblem(self.config, params)
         built = stage_nlp(self.config, self.reference.model.actuated, self.reference.parameters,
@@ -569,7 +577,7 @@ class StagewiseProblem:
         Gait
             With ``stats["stagewise"]`` holding the stage-ordered ``w``, ``lam_x``, ``lam_g``.
         """
-        from .optimisation import OptimisationError
+        from biped.optimisation import OptimisationError
 
         P = self.reference.parameter_vector(params=params, ratio=ratio)
         stage = None if warm_start is None else warm_start.stats.get("stagewise")
@@ -591,7 +599,7 @@ class StagewiseProblem:
 
     def _gait(self, sol: dict[str, Any], P: np.ndarray, stats: dict[str, Any], wall: float, warm: bool) -> Any:
         """The StepProblem's Gait of the stage-wise solution (its rows, its verification)."""
-        from .verification import verify
+        from biped.verification import verify
 
         ref, v = self.reference, np.asarray(sol["x"]).ravel()
         w = self.layout.to_step(v, ref.layout)
