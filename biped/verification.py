@@ -41,9 +41,10 @@ nodes (the kinks of a zero-order hold fall on step boundaries), with each
 stage's input evaluated exactly (the quadratic Hermite–Simpson input is not
 linearised).  The open-loop RK4 matches the adaptive reference
 :func:`biped.gait.resimulate` (DOP853, tolerances 1e-10) to 5e-5 rad/s for
-kelly2017; all checks together take about 6 ms for Hermite–Simpson with
-N = 25 on the 2-core test machine at load 1.8, 10-15 ms under load 5-10
-(``bench/verify.py``; the open-loop check alone took 2.4 ms).
+kelly2017; all checks together take about 3.8 ms for Hermite–Simpson with
+N = 25 on the 2-core test machine at load 0.3 (6 ms before the
+linearisation for the feedback gains became one compiled function of the
+compact model; ``bench/verify.py``).
 
 Examples
 --------
@@ -369,22 +370,63 @@ def _tracking_step(actuated: tuple[int, ...]) -> Any:
     return compiled(step, name)
 
 
-@functools.lru_cache(maxsize=None)
 def _dynamics_jacobian(actuated: tuple[int, ...]) -> Any:
-    """Compiled ``(x, u, p) -> (xdot, d xdot / d(x, u))``; the RK4 step's Jacobian is chained from it in numpy.
+    """SX Function ``(x, u, p) -> (xdot, J)``, ``J`` = d qdd / d(x, u) (5 x (10 + n_u)), on the compact model.
 
-    (The Jacobian of the whole RK4 step as one function is five times longer
-    C code, about a minute of ``gcc -O2``.)
+    Only the feedback gains are designed on this linearisation (the replays
+    that decide the verdict integrate the sympy model), so it may use the
+    smallest expressions: the closed form of :mod:`biped.compact` (tested
+    against the sympy model to 1e-10) and the implicit-function form of the
+    derivative, ``M dqdd = B du - d(M a + C)/dx|_{a = qdd} dx``, one 5x5
+    solve instead of the derivative of a symbolic solve (2,400 instructions
+    instead of 12,400).  The upper half of the state Jacobian,
+    ``d qdot / dx = [0 I 0]``, is not computed.
+    """
+    import casadi as ca
+
+    from .compact import compact_functions
+    from .params import PARAM_NAMES
+
+    fns = compact_functions(PARAM_NAMES)
+    x, u, p, a = ca.SX.sym("x", 10), ca.SX.sym("u", len(actuated)), ca.SX.sym("p", len(PARAM_NAMES)), ca.SX.sym("a", 5)
+    q, dq = x[:5], x[5:]
+    B = ca.DM(np.eye(5)[:, list(actuated)])
+    M = fns.mass_matrix(q, p)
+    qdd = ca.solve(M, B @ u - fns.bias(q, dq, p))
+    d_res = ca.substitute(ca.jacobian(fns.inverse_dynamics(q, dq, a, p), x), a, qdd)
+    return ca.Function("dynamics_jacobian", [x, u, p], [ca.vertcat(dq, qdd), ca.solve(M, ca.horzcat(-d_res, B))])
+
+
+@functools.lru_cache(maxsize=None)
+def _rk4_linearised(actuated: tuple[int, ...]) -> Any:
+    """Compiled ``(x, u0, um, u1, p, h) -> (A, B)``: the RK4 step linearised at ``x`` and its inputs.
+
+    The chain rule through the four stages (:func:`_dynamics_jacobian`),
+    with one input increment held over the step (the feedback is a
+    zero-order hold on the fine grid); 14,000 instructions, a 2-second
+    ``gcc -O2``.
     """
     import casadi as ca
 
     from .cache import compiled
+    from .params import PARAM_NAMES
 
-    f, x, u0, _, _, p, _ = _symbols(actuated)
-    xdot = f(x, u0, p)
-    fn = ca.Function(f"biped_verify_jac_u{''.join(map(str, actuated))}", [x, u0, p],
-                     [xdot, ca.densify(ca.jacobian(xdot, ca.vertcat(x, u0)))], ["x", "u", "p"], ["xdot", "J"])
-    return compiled(fn, fn.name())
+    jac, n_u = _dynamics_jacobian(actuated), len(actuated)
+    x, h, p = ca.SX.sym("x", 10), ca.SX.sym("h"), ca.SX.sym("p", len(PARAM_NAMES))
+    inputs = [ca.SX.sym(n, n_u) for n in ("u0", "um", "um2", "u1")]
+    E = ca.DM(np.eye(10 + n_u)[:10])
+    k, dk, total = ca.SX.zeros(10), ca.SX.zeros(10, 10 + n_u), ca.SX.zeros(10, 10 + n_u)
+    for weight, frac, u in zip((1.0, 2.0, 2.0, 1.0), (0.0, 0.5, 0.5, 1.0), inputs[:2] + inputs[1:2] + inputs[3:]):
+        ds = E + frac * h * dk  # d stage / d(x, u)
+        k, J = jac(x + frac * h * k, u, p)
+        # d xdot / d(x, u) = [[0, I, 0], J] applied to [ds; 0 I]
+        dk = ca.vertcat(ds[5:, :], J[:, :10] @ ds + ca.horzcat(ca.SX.zeros(5, 10), J[:, 10:]))
+        total = total + weight * dk
+    step = E + h / 6 * total
+    name = f"biped_verify_lin_u{''.join(map(str, actuated))}"
+    fn = ca.Function(name, [x, inputs[0], inputs[1], inputs[3], p, h], [step[:, :10], step[:, 10:]],
+                     ["x", "u0", "um", "u1", "p", "h"], ["A", "B"])
+    return compiled(fn, name)
 
 
 @functools.lru_cache(maxsize=64)
@@ -394,7 +436,7 @@ def _mapped(kind: str, actuated: tuple[int, ...], steps: int, copies: int = 1) -
         return fn if copies == 1 else fn.map(copies)
     if kind == "track":
         return _tracking_step(actuated).mapaccum("track", steps, [0], [0], {})
-    return _dynamics_jacobian(actuated).map(steps)
+    return _rk4_linearised(actuated).map(steps)
 
 
 @functools.lru_cache(maxsize=None)
@@ -491,7 +533,11 @@ def resimulation_error(gait: Any, h_max: float = H_VERIFY) -> tuple[float, float
     rate_error : float
         The same for the rates [rad/s].
     """
-    g = _grid(gait, h_max)
+    return _open_loop(gait, _grid(gait, h_max))
+
+
+def _open_loop(gait: Any, g: _Grid) -> tuple[float, float]:
+    """:func:`resimulation_error` on the grid ``g``."""
     chain = _mapped("chain", tuple(gait.actuated), len(g.h))
     X = _call(chain, gait.x[0], g.u0.T, g.um.T, g.u1.T, gait.p, g.h)[0].T
     return _node_errors(X, gait, g.m)
@@ -522,30 +568,10 @@ def interval_error(gait: Any, h_max: float = H_VERIFY) -> tuple[float, float]:
 
 
 def _linearised(gait: Any, g: _Grid, X_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The RK4 step linearised at each ``(X_ref[j], inputs of step j)``: ``A`` (S, 10, 10), ``B`` (S, 10, n_u).
-
-    Chain rule through the four stages, with one input increment held over the
-    step (the feedback is a zero-order hold on the fine grid).
-    """
+    """The RK4 step linearised at each ``(X_ref[j], inputs of step j)``: ``A`` (S, 10, 10), ``B`` (S, 10, n_u)."""
     S, n_u = g.u0.shape
-    jac = _mapped("jacobian", tuple(gait.actuated), S)
-    h = g.h[:, None, None]
-    eye = np.eye(10 + n_u)
-    E = np.broadcast_to(eye[:10], (S, 10, 10 + n_u))
-    D = np.broadcast_to(eye[10:], (S, n_u, 10 + n_u))
-    total = np.zeros((S, 10, 10 + n_u))
-    k = np.zeros((S, 10))
-    dk = np.zeros((S, 10, 10 + n_u))
-    for weight, frac, u in ((1.0, 0.0, g.u0), (2.0, 0.5, g.um), (2.0, 0.5, g.um), (1.0, 1.0, g.u1)):
-        stage = X_ref + frac * g.h[:, None] * k
-        ds = E + frac * h * dk
-        xdot, J = _call(jac, stage.T, u.T, gait.p)
-        k = xdot.T
-        J = J.reshape(10, S, 10 + n_u).transpose(1, 0, 2)
-        dk = J @ np.concatenate([ds, D], axis=1)
-        total += weight * dk
-    step = E + h / 6 * total
-    return step[:, :, :10], step[:, :, 10:]
+    A, B = _call(_mapped("linearised", tuple(gait.actuated), S), X_ref.T, g.u0.T, g.um.T, g.u1.T, gait.p, g.h)
+    return A.reshape(10, S, 10).transpose(1, 0, 2), B.reshape(10, S, n_u).transpose(1, 0, 2)
 
 
 def tvlqr_gains(A: np.ndarray, B: np.ndarray, q: np.ndarray, r: np.ndarray, h: np.ndarray,
@@ -603,8 +629,8 @@ def tracking_replay(gait: Any, feedback: float | None = None, h_max: float = H_V
     The reference ``x_ref`` on the fine grid is the re-simulation restarted at
     every node (so it is the optimised node at each node, and a motion of the
     model with the planned inputs inside each interval).  The RK4 step is
-    linearised along it (CasADi Jacobian of the dynamics, chained through the
-    stages) and the gains come from :func:`tvlqr_gains` with Bryson's rule:
+    linearised along it (the chain rule through the four stages, compiled
+    in one function, on the compact model: :func:`_rk4_linearised`) and the gains come from :func:`tvlqr_gains` with Bryson's rule:
     ``Q = diag(1 / angle_tol², 1 / rate_tol²)``, ``R = diag(1 / (f u_rms,j)²)``
     with ``f = tolerances["feedback"]`` and ``u_rms,j`` the RMS feedforward
     torque of joint ``j``, and ``P_final = Q T`` (``T`` the step's duration):
@@ -702,10 +728,10 @@ def verify(gait: Any, tol: dict[str, float] | None = None) -> Verdict:
     """
     t0 = time.perf_counter()
     tol = {**tolerances(gait.method, gait.nodes), **(tol or {})}
-    angle, rate = resimulation_error(gait)
+    g = _grid(gait, H_VERIFY)  # one grid for every replay
+    angle, rate = _open_loop(gait, g)
     mesh, track = (math.nan, math.nan), None
     if gait.converged and float(gait.max_defect) <= tol["defect"]:
-        g = _grid(gait, H_VERIFY)
         after = _restarted(gait, g)  # the mesh check and the tracking reference
         mesh = _node_errors(after, gait, g.m)
         track = _tracking(gait, g, after, tol["feedback"])

@@ -210,3 +210,58 @@ def test_interval_control_is_control_inside_each_interval():
         s = np.tile([0.1, 0.5, 0.9], 5)
         t = gait.t[k] + s * (gait.t[1] - gait.t[0])
         np.testing.assert_allclose(gait.interval_control(k, s), gait.control(t), atol=1e-12)
+
+
+def _reference_linearised(gait, g, X_ref):
+    """The RK4 step linearised the direct way: CasADi's Jacobian of the sympy dynamics (VM), chained in numpy."""
+    import casadi as ca
+
+    from biped.dynamics import Model
+    from biped.params import PARAM_NAMES
+
+    passive = [i for i in range(5) if i not in gait.actuated]
+    f = Model(passive=passive[0] if passive else None).casadi_dynamics()
+    S, n_u = g.u0.shape
+    x, u, p = ca.SX.sym("x", 10), ca.SX.sym("u", n_u), ca.SX.sym("p", len(PARAM_NAMES))
+    xdot = f(x, u, p)
+    jac = ca.Function("ref_jac", [x, u, p], [xdot, ca.jacobian(xdot, ca.vertcat(x, u))]).map(S)
+    h = g.h[:, None, None]
+    eye = np.eye(10 + n_u)
+    E, D = np.broadcast_to(eye[:10], (S, 10, 10 + n_u)), np.broadcast_to(eye[10:], (S, n_u, 10 + n_u))
+    total, k, dk = np.zeros((S, 10, 10 + n_u)), np.zeros((S, 10)), np.zeros((S, 10, 10 + n_u))
+    for weight, frac, uu in ((1.0, 0.0, g.u0), (2.0, 0.5, g.um), (2.0, 0.5, g.um), (1.0, 1.0, g.u1)):
+        stage = X_ref + frac * g.h[:, None] * k
+        ds = E + frac * h * dk
+        xd, J = jac(stage.T, uu.T, np.tile(gait.p[:, None], S))
+        k = np.asarray(xd).T
+        J = np.asarray(J).reshape(10, S, 10 + n_u).transpose(1, 0, 2)
+        dk = J @ np.concatenate([ds, D], axis=1)
+        total += weight * dk
+    step = E + h / 6 * total
+    return step[:, :, :10], step[:, :, 10:]
+
+
+def test_fast_linearisation_gives_the_verdicts_and_numbers_of_the_direct_one(kelly, monkeypatch):
+    """The compiled compact-model linearisation (gains only) changes no verdict and no number beyond rounding."""
+    import biped.verification as V
+
+    base = kelly[25]
+    gaits = [kelly[10], base, dataclasses.replace(base, u=base.u * 1.005, u_mid=base.u_mid * 1.005),
+             dataclasses.replace(base, u=base.u * 1.02, u_mid=base.u_mid * 1.02), _replayed_gait("trapezoidal")]
+    tols = [None, None, {"feedback": 0.002}, None, None]  # the third: not trackable under a stricter tolerance
+    fast = [verify(g, t) for g, t in zip(gaits, tols)]
+    g = V._grid(base, V.H_VERIFY)
+    after = V._restarted(base, g)
+    X_ref = np.concatenate([base.x[:-1, None, :], after.reshape(base.nodes, g.m, 10)[:, :-1]], axis=1).reshape(-1, 10)
+    A, B = V._linearised(base, g, X_ref)
+    A0, B0 = _reference_linearised(base, g, X_ref)
+    np.testing.assert_allclose(A, A0, rtol=0, atol=1e-10 * np.abs(A0).max())
+    np.testing.assert_allclose(B, B0, rtol=0, atol=1e-10 * np.abs(B0).max())
+    monkeypatch.setattr(V, "_linearised", _reference_linearised)
+    direct = [verify(g, t) for g, t in zip(gaits, tols)]
+    assert [v.reason for v in fast] == [v.reason for v in direct] == [None, None, "not_trackable", "inaccurate_mesh",
+                                                                      None]
+    for a, b in zip(fast, direct):
+        assert a.success == b.success
+        for name in Verdict._NUMBERS:
+            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-7, abs=1e-12), name
