@@ -37,11 +37,16 @@ def mark() -> float:
     return _MARK[0]
 
 
-def row_slider(row: Any, solver: FixedRatioSolver, known: Any, grid: Any, moves: int = 5) -> None:
-    """The live slider's callback (what a move of the ratio slider runs), called without a browser."""
-    import matplotlib
+def row_slider(row: Any, solver: FixedRatioSolver, known: Any, grid: Any, moves: int = 7) -> None:
+    """Moves of the live slider's ratio control, timed from the move until the new picture is shown.
 
-    matplotlib.use("Agg")
+    :class:`~biped.widgets.LiveCodesign` as in the notebook (background
+    solve thread; ``wait`` until the picture is shown), without a browser.
+    Each move goes to a ratio between the sweep's, so every move re-solves.
+    Split: IPOPT (``solve_time_s``), verification (``verdict.time_s``), the
+    rest of the solve call, and drawing and showing (persistent figure,
+    artists moved, PNG into an ``ipywidgets.Image``).
+    """
     from biped.widgets import LiveCodesign
 
     gaits = [pt.warm for pt in known.up if hasattr(pt.warm, "success")]  # the sweep's gaits as warm starts
@@ -49,16 +54,23 @@ def row_slider(row: Any, solver: FixedRatioSolver, known: Any, grid: Any, moves:
     box = live.widget()
     ratio_slider = box.children[0].children[0]
     walls, cpus = [], []
-    for i in range(moves):  # new ratios between the known ones: every move re-solves
+    for i in range(moves):
         value = round(1.0 + 0.05 * (i + 1) + 0.025, 3)
         t0, c0 = time.perf_counter(), time.process_time()
-        ratio_slider.value = value  # ipywidgets runs the observer (solve, verify, draw) synchronously
+        ratio_slider.value = value
+        live.wait()
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
-    solves = statistics.median(h[4] for h in live.history[-moves:])
-    row(f"live slider move (callback: solve + verify + draw; median of {moves})", moves, statistics.median(walls),
-        statistics.median(walls), f"of which the warm solve {1e3 * solves:.0f} ms (target 0.05 s)",
-        cpu=statistics.median(cpus))
+        assert live.shown[0] == value
+    solves = [h[4] for h in live.history[-moves:]]
+    gaits = [live._known[(round(v, 6), round(live.speed, 6))] for v in (h[0] for h in live.history[-moves:])]
+    ipopt = statistics.median(g.solve_time_s for g in gaits)
+    verify = statistics.median(g.verdict.time_s for g in gaits)
+    draw = statistics.median(w - s for w, s in zip(walls, solves))
+    row(f"live slider move (median of {moves}: move -> picture shown)", moves, statistics.median(walls),
+        statistics.median(walls), f"IPOPT {1e3 * ipopt:.0f} ms, verify {1e3 * verify:.1f} ms, rest of solve "
+        f"{1e3 * (statistics.median(solves) - ipopt - verify):.1f} ms, draw+show {1e3 * draw:.1f} ms "
+        "(target 0.05 s)", cpu=statistics.median(cpus))
 
 
 def main() -> None:

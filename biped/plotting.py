@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = [
     "draw_walker", "plot_snapshots", "animate_walk", "animate_states", "save_gif", "frame_indices",
     "plot_sequence", "plot_torques", "save_gait_gif", "draw_gait", "draw_torques", "gait_frames",
-    "figure_to_data_uri",
+    "figure_to_data_uri", "GaitFigure",
 ]
 
 STANCE_COLOR = "tab:blue"
@@ -508,3 +508,140 @@ def gait_frames(gaits: Sequence[Any], titles: Sequence[str], *, torque_ylim: flo
         plt.close(fig1)
         plt.close(fig2)
     return out
+
+
+# ------------------------------------------------------ live slider picture
+class GaitFigure:
+    """One persistent picture of a gait (strobe of the step, joint torques), redrawn by moving its artists.
+
+    The live slider (:class:`biped.widgets.LiveCodesign`) shows a new gait on
+    every move.  Building a figure each time costs about 100 ms; here the
+    axes, ticks, labels and legend are rendered once (Agg, no pyplot) and
+    kept as a background, and :meth:`update` only sets the data of the
+    poses, the swing foot's path, the torque curves and the title and draws
+    those artists over the background (blitting); :meth:`png` encodes the
+    pixels (a few milliseconds).
+
+    Parameters
+    ----------
+    joints : sequence of str
+        Legend names of the torque curves, one per actuated joint.
+    torque_limit : float
+        Symmetric torque axis [N m].
+    time_limit : float
+        Time axis [s] (the longest step the picture will show; a longer one
+        widens it and re-renders the background).
+    snapshots : int
+        Poses of the strobe picture, from the first to the last node (>= 2).
+    figsize : (float, float)
+        Figure size [in].
+    dpi : float
+        Resolution [pixels per inch].
+
+    Examples
+    --------
+    >>> fig = GaitFigure(["knee", "hip"], torque_limit=50.0, time_limit=0.8)
+    >>> fig.png()[:8] == b"\\x89PNG\\r\\n\\x1a\\n"
+    True
+    """
+
+    def __init__(self, joints: Sequence[str], *, torque_limit: float, time_limit: float, snapshots: int = 6,
+                 figsize: tuple[float, float] = (9.0, 3.4), dpi: float = 72) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        if snapshots < 2:
+            raise ValueError(f"snapshots must be >= 2, got {snapshots!r}")
+        for name, value in (("torque_limit", torque_limit), ("time_limit", time_limit)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        self.fig = Figure(figsize=figsize, dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        self.ax_gait, self.ax_u = self.fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.3]})
+        ax = self.ax_gait
+        ax.set_xlim(-0.75, 0.75)  # the limits of draw_gait, so the pictures line up with the static slider's
+        ax.set_ylim(-0.05, 1.55)
+        ax.set_aspect("equal")
+        ax.axhline(0.0, color="0.5", lw=1)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        from matplotlib.collections import LineCollection
+        from matplotlib.colors import to_rgba
+
+        alphas = 0.25 + 0.75 * np.arange(snapshots) / (snapshots - 1)
+
+        def line(axes: Any, *args: Any, **kw: Any) -> Any:
+            return axes.plot([], [], *args, animated=True, **kw)[0]
+
+        def poses(color: str, lw: float) -> Any:  # one polyline per pose, faded from early to late
+            return ax.add_collection(LineCollection([], colors=[to_rgba(color, a) for a in alphas], linewidths=lw,
+                                                    capstyle="round", joinstyle="round", animated=True))
+
+        self.snapshots = int(snapshots)
+        self._stance, self._trunk, self._swing = poses(STANCE_COLOR, 3), poses(TRUNK_COLOR, 4), poses(SWING_COLOR, 3)
+        self._foot = line(ax, ":", color=SWING_COLOR, lw=1)
+        self.ax_u.axhline(0.0, color="0.6", lw=0.8)
+        self.ax_u.set_ylim(-torque_limit, torque_limit)
+        self.ax_u.set_xlim(0.0, time_limit)
+        self.ax_u.set_xlabel("t [s]")
+        self.ax_u.set_ylabel("torque [N m]")
+        self._torques = [line(self.ax_u, "-", label=str(n).replace("_", " ")) for n in joints]
+        self.ax_u.legend(fontsize=8, loc="upper right")
+        self._title = self.fig.text(0.02, 0.97, "", va="top", fontsize=10, animated=True)
+        self.fig.tight_layout(rect=(0, 0, 1, 0.93))
+        self._background: Any = None
+        self.time_limit = float(time_limit)
+
+    @property
+    def artists(self) -> list[Any]:
+        """The artists :meth:`update` moves (poses, foot path, torque curves, title)."""
+        return [self._stance, self._trunk, self._swing, self._foot, *self._torques, self._title]
+
+    def update(self, gait: "Gait", title: str = "", samples: int = 201) -> None:
+        """Show ``gait``: set the artists' data and draw them over the kept background.
+
+        Parameters
+        ----------
+        gait : biped.gait.Gait
+            Its number of inputs must be the number of ``joints``.
+        title : str
+        samples : int
+            Time samples of the torque curves.
+        """
+        if gait.n_u != len(self._torques):
+            raise ValueError(f"the figure has {len(self._torques)} torque curves, the gait {gait.n_u} inputs")
+        P = gait.model().points(gait.x[:, :5])
+        nodes = np.unique(np.linspace(0, gait.nodes, self.snapshots).round().astype(int))
+        nodes = np.resize(nodes, self.snapshots)  # fewer nodes than poses: repeat the first ones
+        for artist, names in ((self._stance, ("stance_foot", "stance_knee", "hip")), (self._trunk, ("hip", "trunk_top")),
+                              (self._swing, ("hip", "swing_knee", "swing_foot"))):
+            artist.set_segments(np.stack([P[n][nodes] for n in names], axis=1))  # (poses, points, 2)
+        self._foot.set_data(P["swing_foot"][:, 0], P["swing_foot"][:, 1])
+        t = np.linspace(gait.t[0], gait.t[-1], samples)
+        u = gait.control(t)
+        for j, artist in enumerate(self._torques):
+            artist.set_data(t, u[:, j])
+        self._title.set_text(title)
+        if float(gait.t[-1]) > self.time_limit:  # a longer step than planned: widen the time axis
+            self.time_limit = float(gait.t[-1])
+            self.ax_u.set_xlim(0.0, self.time_limit)
+            self._background = None
+        self._blit()
+
+    def _blit(self) -> None:
+        if self._background is None:  # the static parts, rendered once (animated artists are skipped)
+            self.canvas.draw()
+            self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+        self.canvas.restore_region(self._background)
+        for artist in self.artists:
+            artist.axes.draw_artist(artist) if artist.axes is not None else self.fig.draw_artist(artist)
+
+    def png(self, compress_level: int = 1) -> bytes:
+        """The current picture as PNG bytes (fast zlib level by default)."""
+        from PIL import Image
+
+        if self._background is None:
+            self._blit()
+        buf = io.BytesIO()
+        Image.fromarray(np.asarray(self.canvas.buffer_rgba())).save(buf, format="png", compress_level=compress_level)
+        return buf.getvalue()

@@ -15,7 +15,9 @@
   dark mode.
 * :class:`LiveCodesign` re-solves the fixed-ratio step problem when an
   ipywidgets slider (ratio, walking speed) moves, warm-started from the
-  nearest solution already found.
+  nearest solution already found, in a background thread that drops
+  superseded moves; one persistent :class:`biped.plotting.GaitFigure`
+  shows the result.
 
 :func:`biped.plotting.draw_gait`, :func:`biped.plotting.draw_torques` and
 :func:`biped.plotting.gait_frames` draw the pictures both sliders show (they
@@ -186,6 +188,16 @@ class LiveCodesign:
     (:func:`biped.sweep.sweep_map`) does, so the slider shows the map's
     values at its grid points.
 
+    The picture is one persistent :class:`biped.plotting.GaitFigure` whose
+    artists move, shown as PNG bytes in an ``ipywidgets.Image``.  A move
+    only records the sliders' values; the solve runs in a background thread
+    (``background=True``, so the kernel keeps reading the sliders) or at once.
+    Moves that arrive while a solve runs supersede each other: only the
+    latest is solved next, and a finished solve whose values are no longer
+    the sliders' is not shown.  While a solve runs the readout says so, so
+    the picture, the numbers and the verdict shown are always those of the
+    sliders' values, or marked as the previous ones.
+
     Parameters
     ----------
     solver : biped.codesign.FixedRatioSolver
@@ -202,11 +214,16 @@ class LiveCodesign:
         Initial speed (default: the configuration's ``D / T``).
     step_rule : {"cadence", "human"}
         How the step follows the speed.
+    background : bool
+        Solve in a background thread (a notebook); ``False`` solves inside
+        the slider's callback (scripts, benchmarks).
 
     Attributes
     ----------
     history : list of (ratio, speed, cost, success, wall_time_s)
         Every solve made by the slider.
+    shown : (float, float, Gait) or None
+        The ratio, speed and gait the picture and readout show.
     """
 
     def __init__(
@@ -219,7 +236,10 @@ class LiveCodesign:
         ratio: float = 1.0,
         speed: float | None = None,
         step_rule: str = "cadence",
+        background: bool = True,
     ) -> None:
+        import threading
+
         from .params import Params
         from .sweep import STEP_RULES
 
@@ -236,11 +256,18 @@ class LiveCodesign:
                 raise ValueError(f"{name} must satisfy 0 < lo < hi, got {(lo, hi)!r}")
         self.ratio = float(ratio)
         self.speed = float(speed if speed is not None else solver.config.step.speed)
+        self.background = bool(background)
         self._known: dict[tuple[float, float], Any] = {}
         for g in gaits:
             if g.converged:
                 self._known[(round(Params.from_vector(g.p).ratio, 6), round(g.step_length / g.duration, 6))] = g
         self.history: list[tuple[float, float, float, bool, float]] = []
+        self.shown: tuple[float, float, Any] | None = None
+        self._lock = threading.Lock()
+        self._pending: tuple[float, float] | None = None  # the latest values not yet solved
+        self._worker: threading.Thread | None = None
+        self._running = False  # the background thread is draining requests (set and cleared under the lock)
+        self._view: Any = None  # (sliders, readout, image, figure) once widget() is built
 
     def nearest(self, ratio: float, speed: float) -> Any | None:
         """The known (converged) solution closest to ``(ratio, speed)``, or ``None``."""
@@ -275,38 +302,89 @@ class LiveCodesign:
         return gait
 
     def widget(self) -> Any:
-        """The ipywidgets box: two sliders, a readout and the gait and torque pictures."""
+        """The ipywidgets box: two sliders, a readout and the picture of the gait and its torques."""
         import ipywidgets as w
-        import matplotlib.pyplot as plt
+
+        from .kinematics import JOINTS
+        from .plotting import GaitFigure
+        from .sweep import map_step
 
         r_slider = w.FloatSlider(value=self.ratio, min=self.ratio_range[0], max=self.ratio_range[1], step=0.05,
                                  description="l_t / l_f", continuous_update=False, readout_format=".2f")
         v_slider = w.FloatSlider(value=self.speed, min=self.speed_range[0], max=self.speed_range[1], step=0.05,
                                  description="speed [m/s]", continuous_update=False, readout_format=".2f")
-        readout = w.HTML()
-        out = w.Output()
+        slowest = map_step(self.speed_range[0], self.step_rule, self.step_length, self.leg_length).duration
+        joints = [JOINTS[i] for i in self.solver.problem.model.actuated]
+        figure = GaitFigure(joints, torque_limit=100.0, time_limit=1.05 * slowest)
+        readout, image = w.HTML(), w.Image(format="png")
+        self._view = (r_slider, v_slider, readout, image, figure)
 
-        def redraw(*_: Any) -> None:
+        def moved(*_: Any) -> None:
+            self.request(r_slider.value, v_slider.value)
+
+        r_slider.observe(moved, names="value")
+        v_slider.observe(moved, names="value")
+        with self._lock:  # the first picture at once, in this thread: the box never starts empty
+            self._pending, self._running = (float(r_slider.value), float(v_slider.value)), True
+        self._drain()
+        return w.VBox([w.HBox([r_slider, v_slider]), readout, image])
+
+    def request(self, ratio: float, speed: float) -> None:
+        """Show the optimal step at ``(ratio, speed)``: solved at once, or next by the background thread.
+
+        A request made while a solve runs replaces any earlier one that has
+        not started (superseded moves are dropped).
+        """
+        import threading
+
+        with self._lock:
+            self._pending = (float(ratio), float(speed))
+            if self.background and not self._running:
+                self._running = True
+                self._worker = threading.Thread(target=self._drain, name="LiveCodesign", daemon=True)
+                self._worker.start()
+            if self.background and self._view is not None and self.shown is not None:
+                # under the lock: a result shown later overwrites this, never the other way round
+                r, v, _ = self.shown
+                self._view[2].value = (f"<code>solving at l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s …; "
+                                       f"the picture is still l_t/l_f = {r:.2f}, v = {v:.2f} m/s</code>")
+        if not self.background:
+            self._drain()
+
+    def wait(self, timeout: float | None = None) -> None:
+        """Block until the background thread has shown the latest request."""
+        worker = self._worker
+        if worker is not None:
+            worker.join(timeout)
+
+    def _drain(self) -> None:
+        """Solve the latest request until none is left; show a result only if it is still the latest."""
+        while True:
+            with self._lock:
+                if self._pending is None:
+                    self._running = False
+                    return
+                ratio, speed = self._pending
+                self._pending = None
             n_before = len(self.history)
-            gait = self.solve(r_slider.value, v_slider.value)
-            state = "verified" if gait.success else f"not verified ({gait.reason}; IPOPT: {gait.status})"
-            if len(self.history) > n_before:
-                how = f"re-solved in {gait.iterations} iterations, {1e3 * self.history[-1][4]:.0f} ms"
-            else:
-                how = "already solved"
-            readout.value = f"<code>cost ∫½Σu² dt = {gait.cost:.2f} N²m²s, {state}, {how}</code>"
-            with out:
-                out.clear_output(wait=True)
-                fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4), gridspec_kw={"width_ratios": [1, 1.3]})
-                draw_gait(a1, gait, title=f"l_t/l_f = {r_slider.value:.2f}, v = {v_slider.value:.2f} m/s")
-                draw_torques(a2, gait, ylim=100.0)
-                fig.tight_layout()
-                plt.show()
+            gait = self.solve(ratio, speed)
+            with self._lock:
+                if self._pending is not None:  # superseded while solving: solve the newer values instead
+                    continue
+                self._show(ratio, speed, gait, len(self.history) > n_before)
 
-        r_slider.observe(redraw, names="value")
-        v_slider.observe(redraw, names="value")
-        redraw()
-        return w.VBox([w.HBox([r_slider, v_slider]), readout, out])
+    def _show(self, ratio: float, speed: float, gait: Any, solved: bool) -> None:
+        self.shown = (ratio, speed, gait)
+        if self._view is None:
+            return
+        _, _, readout, image, figure = self._view
+        state = "verified" if gait.success else f"not verified ({gait.reason}; IPOPT: {gait.status})"
+        how = (f"re-solved in {gait.iterations} iterations, {1e3 * self.history[-1][4]:.0f} ms" if solved
+               else "already solved")
+        figure.update(gait, title=f"l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s")
+        image.value = figure.png()
+        readout.value = (f"<code>l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s: cost ∫½Σu² dt = {gait.cost:.2f} "
+                         f"N²m²s, {state}, {how}</code>")
 
 
 # ------------------------------------------------- two-axis slider (vector)

@@ -9,6 +9,7 @@ import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from biped.widgets import figure_to_data_uri, static_slider_html
@@ -243,3 +244,99 @@ def test_live_slider_walks_the_human_step_like_the_map():
     assert gait.cost == pytest.approx(point.cost[0, 1], rel=1e-5)  # the map's optimum at (1.5, 0.8)
     with pytest.raises(ValueError, match="step_rule must be one of"):
         LiveCodesign(solver, step_rule="stride")
+
+
+# ------------------------------------------------------------ live slider
+class _SlowSolver:
+    """A real fixed-ratio solver whose solves take ``delay`` seconds longer (moves pile up meanwhile)."""
+
+    def __init__(self, solver, delay):
+        import threading
+
+        self.inner, self.delay = solver, delay
+        self.config, self.base, self.problem = solver.config, solver.base, solver.problem
+        self.started = threading.Event()
+
+    def solve(self, *args, **kwargs):
+        import time
+
+        self.started.set()
+        time.sleep(self.delay)
+        return self.inner.solve(*args, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def live_solver():
+    from biped.codesign import FixedRatioSolver
+
+    solver = FixedRatioSolver("kelly2017", "leg")
+    return solver, solver.solve(1.0)
+
+
+def _rendered(gait, ratio, speed, live):
+    """The PNG an independent GaitFigure draws for ``gait`` with the live slider's axes."""
+    from biped.kinematics import JOINTS
+    from biped.plotting import GaitFigure
+
+    figure = live._view[4]
+    fresh = GaitFigure([JOINTS[i] for i in gait.actuated], torque_limit=100.0, time_limit=figure.time_limit)
+    fresh.update(gait, title=f"l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s")
+    return fresh.png()
+
+
+def test_live_slider_drops_superseded_moves_and_shows_the_sliders_values(live_solver):
+    from biped.widgets import LiveCodesign
+
+    solver, g0 = live_solver
+    slow = _SlowSolver(solver, delay=0.5)
+    live = LiveCodesign(slow, [g0], ratio_range=(0.5, 2.0), speed_range=(0.5, 1.0))
+    box = live.widget()
+    ratio_slider, speed_slider = box.children[0].children
+    readout, image = box.children[1], box.children[2]
+    v = speed_slider.value
+    assert live.shown[0] == 1.0 and live.history == [] and image.value == _rendered(g0, 1.0, v, live)
+    shown = []
+    show = live._show
+    live._show = lambda r, s, g, solved: (shown.append(r), show(r, s, g, solved))
+    ratio_slider.value = 1.1  # starts a background solve ...
+    assert slow.started.wait(10)
+    for r in (1.2, 1.3, 1.4):  # ... and these arrive while it runs
+        ratio_slider.value = r
+    assert "solving at l_t/l_f = 1.40" in readout.value and "still l_t/l_f = 1.00" in readout.value
+    live.wait(60)
+    assert [h[0] for h in live.history] == [1.1, 1.4]  # 1.2 and 1.3 superseded: never solved
+    assert shown == [1.4]  # the finished 1.1 solve was not shown: 1.4 was already asked for
+    r, s, gait = live.shown
+    assert (r, s) == (ratio_slider.value, speed_slider.value) == (1.4, v)
+    assert f"l_t/l_f = 1.40, v = {v:.2f} m/s: cost ∫½Σu² dt = {gait.cost:.2f}" in readout.value
+    assert ("verified" if gait.success else "not verified") in readout.value
+    assert gait.cost == pytest.approx(solver.solve(1.4, g0).cost, rel=1e-6)
+    assert image.value == _rendered(gait, 1.4, v, live)  # the picture is the shown gait's
+    # moving back to a solved point shows it again without a solve
+    ratio_slider.value = 1.0
+    live.wait(60)
+    assert live.shown[0] == 1.0 and len(live.history) == 2 and "already solved" in readout.value
+    assert image.value == _rendered(g0, 1.0, v, live)
+
+
+def test_gait_figure_moves_its_artists_instead_of_making_new_ones(live_solver):
+    from biped.kinematics import JOINTS
+    from biped.plotting import GaitFigure
+
+    solver, g0 = live_solver
+    g1 = solver.solve(1.5, g0)
+    fig = GaitFigure([JOINTS[i] for i in g0.actuated], torque_limit=100.0, time_limit=0.8)
+    fig.update(g0, "a")
+    first = fig.png()
+    n_lines = [len(ax.lines) for ax in fig.fig.axes]
+    fig.update(g1, "b")
+    assert [len(ax.lines) for ax in fig.fig.axes] == n_lines and fig.png() != first
+    # the artists hold the new gait: torques as it interpolates them, the last pose its end state
+    t, u = fig._torques[0].get_data()
+    np.testing.assert_allclose(u, g1.control(t)[:, 0], rtol=0, atol=1e-12)
+    swing = g1.model().points(g1.x[-1, :5])["swing_foot"]
+    np.testing.assert_allclose([*fig._swing.get_segments()[-1][-1]], swing)
+    fig.update(g0, "a")
+    assert fig.png() == first  # nothing of the other gait is left
+    with pytest.raises(ValueError, match="torque curves"):
+        GaitFigure(["knee"], torque_limit=100.0, time_limit=0.8).update(g0)
