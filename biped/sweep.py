@@ -69,6 +69,10 @@ __all__ = [
     "sweep_grid",
     "map_step",
     "STEP_RULES",
+    "SEED_STARTS",
+    "SpeedSeed",
+    "speed_seeds",
+    "path_gaps",
     "MAP_CSV_COLUMNS",
     "read_map_csv",
 ]
@@ -346,13 +350,18 @@ def _run_branch(
     name: str,
     warm_start: Any,
     tick: Callable[[], None],
+    first: PointSolution | None = None,
 ) -> list[PointSolution]:
-    """Solve along one branch, each point warm-started from the last converged one."""
+    """Solve along one branch, each point warm-started from the last converged one.
+
+    ``first``, if given, is the branch's first point already solved (the
+    speed continuation of :func:`sweep_grid`); the branch goes on from it.
+    """
     order = range(len(ratios)) if name == "up" else range(len(ratios) - 1, -1, -1)
     warm = warm_start
     out: dict[int, PointSolution] = {}
     for i in order:
-        sol = solver(float(ratios[i]), warm)
+        sol = first if first is not None and not out else solver(float(ratios[i]), warm)
         out[i] = sol
         # A failed solve is a bad place to start the next one from: keep the last good one
         # (a converged but unverified one still is a good start).
@@ -439,8 +448,20 @@ def worker_solver(factory: Callable[[], RatioSolver]) -> RatioSolver:
 
 
 def _worker_branch(factory: Callable[[], RatioSolver], ratios: np.ndarray, name: str,
-                   warm_start: Any) -> list[PointSolution]:
-    return _run_branch(worker_solver(factory), ratios, name, warm_start, lambda: None)
+                   warm_start: Any, first: PointSolution | None = None) -> list[PointSolution]:
+    return _run_branch(worker_solver(factory), ratios, name, warm_start, lambda: None, first)
+
+
+def _worker_speed_chain(factories: Sequence[Callable[[], RatioSolver]], ratio: float, order: Sequence[int],
+                        chained: bool) -> list[PointSolution]:
+    """One ratio solved at the speeds ``order``: each from the last converged one (``chained``) or cold."""
+    warm, out = None, []
+    for j in order:
+        sol = worker_solver(factories[j])(float(ratio), warm if chained else None)
+        if chained and (sol.success or sol.converged):
+            warm = sol.warm
+        out.append(sol)
+    return out
 
 
 def _progress_bar(total: int, enabled: bool, desc: str) -> Any:
@@ -670,12 +691,21 @@ class MapResult:
         The up and down sweep over ``ratios`` at each speed.
     steps : tuple of (float, float), length m
         Step length [m] and duration [s] walked at each speed.
+    seeds : tuple of dict, length m (or empty)
+        The speed continuation of each row's first points
+        (:func:`speed_seeds`): ``{"up": SpeedSeed, "down": SpeedSeed}`` per speed.
     """
 
     ratios: np.ndarray
     speeds: np.ndarray
     sweeps: tuple[SweepResult, ...]
     steps: tuple[tuple[float, float], ...]
+    seeds: tuple[dict[str, SpeedSeed], ...] = ()
+
+    def seed_rows(self) -> list[dict[str, Any]]:
+        """One JSON-ready dict per speed and branch: :meth:`SpeedSeed.to_dict` with the speed and branch."""
+        return [{"speed": float(v), "branch": name, **seed[name].to_dict()}
+                for v, seed in zip(self.speeds, self.seeds) for name in BRANCHES]
 
     @property
     def cost(self) -> np.ndarray:
@@ -730,7 +760,8 @@ def sweep_grid(
     warm_start: Any = None,
     progress: bool = True,
     rtol: float = 1e-3,
-) -> list[SweepResult]:
+    continuation: bool = False,
+) -> list[SweepResult] | tuple[list[SweepResult], dict[tuple[int, str], SpeedSeed]]:
     """One two-branch sweep over ``ratios`` per solver factory, every branch one task of ``executor``.
 
     Parameters
@@ -749,10 +780,15 @@ def sweep_grid(
         A tqdm bar, one tick per point as its branch finishes.
     rtol : float
         See :attr:`SweepResult.branches_differ`.
+    continuation : bool
+        Start each branch from the best of its first point solved cold and
+        continued along the factories from both ends (:func:`speed_seeds`;
+        the factories must be ordered, e.g. by speed).
 
     Returns
     -------
     list of SweepResult, length m
+        With ``continuation``: ``(sweeps, seeds)``, ``seeds`` as :func:`speed_seeds` returns.
 
     Examples
     --------
@@ -769,8 +805,14 @@ def sweep_grid(
     """
     r = _check_ratios(ratios)
     bar = _progress_bar(len(r) * len(BRANCHES) * len(factories), progress, f"map {len(factories)} x {len(r)}")
+    seeds: dict[tuple[int, str], SpeedSeed] = {}
     try:
-        futures = {executor.submit(_worker_branch, f, r, name, warm_start): (j, name)
+        if continuation:
+            if warm_start is not None:
+                raise ValueError("continuation starts each row's first point itself: pass warm_start=None")
+            seeds = speed_seeds(factories, r, executor=executor)
+        futures = {executor.submit(_worker_branch, f, r, name, warm_start,
+                                   seeds[j, name].kept if seeds else None): (j, name)
                    for j, f in enumerate(factories) for name in BRANCHES}
         results: dict[tuple[int, str], list[PointSolution]] = {}
         for future in as_completed(futures):
@@ -778,8 +820,108 @@ def sweep_grid(
             bar.update(len(r))
     finally:
         bar.close()
-    return [SweepResult(r, tuple(results[j, "up"]), tuple(results[j, "down"]), rtol=float(rtol))
-            for j in range(len(factories))]
+    out = [SweepResult(r, tuple(results[j, "up"]), tuple(results[j, "down"]), rtol=float(rtol))
+           for j in range(len(factories))]
+    return (out, seeds) if continuation else out
+
+
+#: Where a row's first point came from in the speed continuation (:class:`SpeedSeed`).
+SEED_STARTS: tuple[str, ...] = ("cold", "from_slower", "from_faster")
+
+
+@dataclass(frozen=True)
+class SpeedSeed:
+    """The first point of one branch of one speed row, solved three ways (:func:`speed_seeds`).
+
+    Attributes
+    ----------
+    ratio : float
+        The branch's first ratio (the lowest for "up", the highest for "down").
+    candidates : dict of str -> PointSolution
+        By :data:`SEED_STARTS`: from the default initial guess, warm-started
+        along the speeds from the slowest and from the fastest row (the
+        slowest row has no ``"from_slower"``, the fastest no ``"from_faster"``:
+        there they are the cold start).
+    kept : PointSolution
+        The best: the lowest cost among the verified candidates, else among
+        the converged ones, else the cold start.
+    start : str
+        Which candidate is ``kept``.
+    """
+
+    ratio: float
+    candidates: dict[str, PointSolution]
+    kept: PointSolution
+    start: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the ratio, each candidate's cost and verdict, and which one is kept."""
+        def num(v: float) -> float | None:
+            return float(v) if math.isfinite(v) else None
+
+        return {"ratio": float(self.ratio), "kept": self.start,
+                **{f"cost_{k}": num(c.cost) if c.kept else None for k, c in self.candidates.items()},
+                **{f"verified_{k}": bool(c.success) for k, c in self.candidates.items()}}
+
+
+#: Candidates of a :class:`SpeedSeed` within this relative cost of the lowest are the same optimum
+#: (IPOPT's tolerance): the first of :data:`SEED_STARTS` among them is kept, so "cold" unless a
+#: continuation is really lower.
+SEED_RTOL = 1e-7
+
+
+def _best_seed(candidates: dict[str, PointSolution]) -> str:
+    """The candidate to keep: lowest verified cost, else lowest converged cost, else "cold"."""
+    for ok in (lambda c: bool(c.success), lambda c: c.kept):
+        good = [k for k in SEED_STARTS if k in candidates and ok(candidates[k]) and math.isfinite(candidates[k].cost)]
+        if good:
+            low = min(candidates[k].cost for k in good)
+            return next(k for k in good if candidates[k].cost <= low + SEED_RTOL * abs(low))
+    return "cold"
+
+
+def speed_seeds(factories: Sequence[Callable[[], RatioSolver]], ratios: np.ndarray, *,
+                executor: Executor) -> dict[tuple[int, str], SpeedSeed]:
+    """Speed continuation of each row's first points: the map's warm-start path made explicit.
+
+    A row's ratio sweep starts at its first ratio with nothing to
+    warm-start from, and from the default guess the step problem can land
+    in a costlier family of gaits (kelly2017 at 0.90 m/s).  So the two end
+    ratios are solved along the speeds first: cold at every speed, and
+    chained from the slowest speed up and from the fastest down (each from
+    the previous speed's solution at the same ratio); at each speed the
+    best verified of the three starts the branch.  Six tasks of ``executor``.
+
+    Parameters
+    ----------
+    factories : sequence of callable, length m
+        Solver factories ordered by speed (neighbours are neighbouring speeds).
+    ratios : ndarray, shape (n,)
+    executor : concurrent.futures.Executor
+
+    Returns
+    -------
+    dict
+        ``(speed index, branch) -> SpeedSeed``, ``branch`` in :data:`BRANCHES`.
+    """
+    m = len(factories)
+    plans = {"cold": (range(m), False), "from_slower": (range(m), True), "from_faster": (range(m - 1, -1, -1), True)}
+    futures = {executor.submit(_worker_speed_chain, list(factories), float(ratios[i]), list(order), chained):
+               (name, start, list(order))
+               for name, i in (("up", 0), ("down", len(ratios) - 1)) for start, (order, chained) in plans.items()}
+    found: dict[tuple[int, str], dict[str, PointSolution]] = {}
+    for future in as_completed(futures):
+        name, start, order = futures[future]
+        for j, sol in zip(order, future.result()):
+            found.setdefault((j, name), {})[start] = sol
+    seeds = {}
+    for (j, name), cands in found.items():
+        # the chain's first speed is a cold start too: not a candidate of its own there
+        cands = {k: c for k, c in cands.items()
+                 if not ((k == "from_slower" and j == 0) or (k == "from_faster" and j == m - 1))}
+        start = _best_seed(cands)
+        seeds[j, name] = SpeedSeed(float(ratios[0 if name == "up" else -1]), cands, cands[start], start)
+    return seeds
 
 
 def sweep_map(
@@ -794,17 +936,20 @@ def sweep_map(
     scheduler: str | None = None,
     progress: bool = True,
     rtol: float = 1e-3,
+    continuation: bool = True,
     **changes: Any,
 ) -> MapResult:
     """The co-design map: the fixed-ratio optimum over ratio x walking speed.
 
     At each speed the ratio grid is swept up and down, warm-started along
-    the sweep as in :func:`sweep` (each branch starts cold at its first
-    point), and the lower branch is kept; every point keeps its verdict
-    (:meth:`SweepResult.verified`, ``reason``).  The ``2 m`` branches are
-    independent tasks of one executor, so a Dask cluster runs them in
-    parallel; a worker builds each speed's solver once (the compiled NLP is
-    shared: the walker and the step are NLP parameters).
+    the sweep as in :func:`sweep`, and the lower branch is kept; every point
+    keeps its verdict (:meth:`SweepResult.verified`, ``reason``).  Each
+    branch starts from the best verified of its first point solved cold and
+    continued along the speeds from both ends (:func:`speed_seeds`;
+    ``continuation=False``: cold).  The branches are independent tasks of
+    one executor, so a Dask cluster runs them in parallel; a worker builds
+    each speed's solver once (the compiled NLP is shared: the walker and
+    the step are NLP parameters).
 
     Parameters
     ----------
@@ -826,6 +971,8 @@ def sweep_map(
         As for :func:`executor` (only without ``executor``).
     progress : bool
     rtol : float
+    continuation : bool
+        Start each row from the speed continuation of its first points.
     **changes
         Further :class:`~biped.optimisation.StepConfig` fields
         (``inertia_rule``, ``nodes``...).
@@ -851,11 +998,73 @@ def sweep_map(
         raise ValueError("pass executor= or workers=/scheduler=, not both")
     with contextlib.ExitStack() as stack:
         pool = executor if executor is not None else stack.enter_context(_open_executor(workers, scheduler))
-        sweeps = sweep_grid(factories, r, executor=pool, progress=progress, rtol=rtol)
-    return MapResult(r, v, tuple(sweeps), tuple((s.step_length, s.duration) for s in steps))
+        found = sweep_grid(factories, r, executor=pool, progress=progress, rtol=rtol, continuation=continuation)
+    sweeps, seeds = found if continuation else (found, {})
+    by_speed = tuple({name: seeds[j, name] for name in BRANCHES} for j in range(len(v))) if seeds else ()
+    return MapResult(r, v, tuple(sweeps), tuple((s.step_length, s.duration) for s in steps), by_speed)
 
 
 _open_executor = executor  # sweep_map's parameter ``executor`` shadows the function
+
+
+def _worker_resolve(factory: Callable[[], RatioSolver], ratios: np.ndarray, warms: Sequence[Any]
+                    ) -> list[PointSolution | None]:
+    solver = worker_solver(factory)
+    return [None if w is None else solver(float(r), w) for r, w in zip(ratios, warms)]
+
+
+def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: str = "human",
+              executor: Executor | None = None, **changes: Any) -> np.ndarray:
+    """How much lower each point of a map gets when re-solved from its speed neighbours' solutions.
+
+    Every point is solved again, warm-started from the kept solution at the
+    same ratio one speed slower and one speed faster.  If the map were
+    independent of the warm-start path, no such re-solve would be lower.
+
+    Parameters
+    ----------
+    res : MapResult
+        From :func:`sweep_map` with the same ``config``, ``scaling``,
+        ``step_rule`` and ``changes``.
+    config, scaling, step_rule, **changes
+        As for :func:`sweep_map`.
+    executor : concurrent.futures.Executor, optional
+        Where the ``2 m`` tasks run (default: this process).
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+        ``(J_map - J_best) / J_map`` with ``J_best`` the lowest verified
+        re-solve: > 0 where a neighbour's path finds a lower optimum
+        (``nan`` where the map or every re-solve is unverified).
+    """
+    from .codesign import FixedRatioSolver
+    from .optimisation import preset
+
+    cfg = preset(config) if isinstance(config, str) else config
+    cfg = cfg.with_(**changes) if changes else cfg
+    leg = cfg.walker_params().leg_length
+    import functools
+
+    m, n = len(res.speeds), len(res.ratios)
+    factories = [functools.partial(FixedRatioSolver, cfg, scaling, None,
+                                   map_step(float(v), step_rule, cfg.step.step_length, leg)) for v in res.speeds]
+    pool = executor if executor is not None else InProcessExecutor()
+    futures = {}
+    for j in range(m):
+        for dj in (-1, 1):
+            if 0 <= j + dj < m:
+                warms = [res.solution(j + dj, i).warm if res.sweeps[j + dj].success[i] else None for i in range(n)]
+                futures[pool.submit(_worker_resolve, factories[j], res.ratios, warms)] = j
+    best = np.full((m, n), np.inf)
+    for future in as_completed(futures):
+        j = futures[future]
+        for i, sol in enumerate(future.result()):
+            if sol is not None and sol.success and math.isfinite(sol.cost):
+                best[j, i] = min(best[j, i], sol.cost)
+    cost = np.where(res.verified, res.cost, np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(best), (cost - best) / cost, np.nan)
 
 
 def read_map_csv(path: str | Path) -> dict[str, np.ndarray]:

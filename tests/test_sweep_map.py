@@ -187,3 +187,60 @@ def test_read_map_csv_round_trip(tmp_path):
         read_map_csv(tmp_path / "bad.csv")
     with pytest.raises(ValueError, match="cannot read the map"):
         read_map_csv(tmp_path / "missing.csv")
+
+
+# ------------------------------------------------------- speed continuation
+class _Families:
+    """Picklable solver with two gait families; a warm start stays in its family.
+
+    Family "a" costs ``(r - 1)^2 + v``, family "b" ten more.  From the default
+    guess the solver lands in "b" at the speeds in ``cold_b`` (as kelly2017
+    does at 0.90 m/s), else in "a"; family "b" is not verified at ``unverified``.
+    """
+
+    def __init__(self, v: float, cold_b=(0.9,), unverified=()) -> None:
+        self.v, self.cold_b, self.unverified = v, cold_b, unverified
+
+    def __call__(self, r: float, warm):
+        family = warm if warm is not None else ("b" if self.v in self.cold_b else "a")
+        cost = (r - 1.0) ** 2 + self.v + (10.0 if family == "b" else 0.0)
+        ok = not (family == "b" and self.v in self.unverified)
+        return PointSolution(r, cost, ok, warm=family, converged=True, reason=None if ok else "not_trackable")
+
+
+def test_speed_continuation_starts_a_row_in_the_cheaper_family():
+    from biped.sweep import speed_seeds
+
+    grid, speeds = np.array([0.5, 1.0, 2.0]), [0.7, 0.8, 0.9]
+    factories = [functools.partial(_Families, v) for v in speeds]
+    plain = sweep_grid(factories, grid, executor=InProcessExecutor(), progress=False)
+    assert np.allclose(plain[2].cost, (grid - 1) ** 2 + 0.9 + 10)  # cold: the whole fast row in the costly family
+    sweeps, seeds = sweep_grid(factories, grid, executor=InProcessExecutor(), progress=False, continuation=True)
+    np.testing.assert_allclose([s.cost for s in sweeps], [(grid - 1) ** 2 + v for v in speeds], rtol=0, atol=1e-15)
+    # at 0.9 the first points come from 0.8 (the chain from the slowest speed); elsewhere the cold start is kept
+    assert {k: s.start for k, s in seeds.items()} == {(0, "up"): "cold", (0, "down"): "cold", (1, "up"): "cold",
+                                                      (1, "down"): "cold", (2, "up"): "from_slower",
+                                                      (2, "down"): "from_slower"}
+    fast = seeds[2, "down"]
+    assert fast.ratio == 2.0 and set(fast.candidates) == {"cold", "from_slower"}  # 0.9 is the fastest speed
+    assert fast.candidates["cold"].cost == pytest.approx(1 + 0.9 + 10) and fast.kept.cost == pytest.approx(1.9)
+    assert set(seeds[1, "up"].candidates) == {"cold", "from_slower", "from_faster"}
+    # from the fastest speed down, the costly family is carried to 0.8 too: the cold start stays the best there
+    assert seeds[1, "up"].candidates["from_faster"].cost == pytest.approx(0.25 + 0.8 + 10)
+    # each branch starts from its seed (not re-solved)
+    assert sweeps[2].up[0] is seeds[2, "up"].kept and sweeps[2].down[-1] is fast.kept
+    assert speed_seeds(factories, grid, executor=InProcessExecutor())[2, "up"].start == "from_slower"
+
+
+def test_speed_continuation_keeps_a_verified_seed_over_a_cheaper_unverified_one():
+    from biped.sweep import _best_seed
+
+    ok = PointSolution(1.0, 5.0, True, converged=True)
+    cheap = PointSolution(1.0, 4.0, False, converged=True, reason="not_trackable")
+    same = PointSolution(1.0, 5.0 * (1 + 1e-9), True, converged=True)
+    assert _best_seed({"cold": cheap, "from_slower": ok}) == "from_slower"
+    assert _best_seed({"cold": same, "from_faster": ok}) == "cold"  # within SEED_RTOL: the first start wins
+    assert _best_seed({"cold": cheap, "from_faster": PointSolution(1.0, math.nan, False)}) == "cold"
+    with pytest.raises(ValueError, match="continuation"):
+        sweep_grid([functools.partial(_Families, 0.8)], [0.5, 1.0], executor=InProcessExecutor(), progress=False,
+                   warm_start="a", continuation=True)
