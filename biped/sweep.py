@@ -781,9 +781,10 @@ def sweep_grid(
     rtol : float
         See :attr:`SweepResult.branches_differ`.
     continuation : bool
-        Start each branch from the best of its first point solved cold and
-        continued along the factories from both ends (:func:`speed_seeds`;
-        the factories must be ordered, e.g. by speed).
+        Solve each branch's first point cold and continued along the
+        factories from both ends (:func:`speed_seeds`; the factories must be
+        ordered, e.g. by speed), sweep the branch from each distinct optimum
+        found there and keep, point by point, the best verified solution.
 
     Returns
     -------
@@ -811,18 +812,35 @@ def sweep_grid(
             if warm_start is not None:
                 raise ValueError("continuation starts each row's first point itself: pass warm_start=None")
             seeds = speed_seeds(factories, r, executor=executor)
+        # one branch per distinct first-point optimum (without continuation: one, from warm_start)
         futures = {executor.submit(_worker_branch, f, r, name, warm_start,
-                                   seeds[j, name].kept if seeds else None): (j, name)
-                   for j, f in enumerate(factories) for name in BRANCHES}
-        results: dict[tuple[int, str], list[PointSolution]] = {}
+                                   seeds[j, name].candidates[start] if seeds else None): (j, name)
+                   for j, f in enumerate(factories) for name in BRANCHES
+                   for start in (seeds[j, name].starts if seeds else ("cold",))}
+        bar.total = len(r) * len(futures)
+        bar.refresh()
+        results: dict[tuple[int, str], list[list[PointSolution]]] = {}
         for future in as_completed(futures):
-            results[futures[future]] = future.result()
+            results.setdefault(futures[future], []).append(future.result())
             bar.update(len(r))
     finally:
         bar.close()
-    out = [SweepResult(r, tuple(results[j, "up"]), tuple(results[j, "down"]), rtol=float(rtol))
+    out = [SweepResult(r, _lowest(results[j, "up"]), _lowest(results[j, "down"]), rtol=float(rtol))
            for j in range(len(factories))]
     return (out, seeds) if continuation else out
+
+
+def _preference(sol: PointSolution) -> tuple[int, float]:
+    """Sort key of the solutions of one point: verified first, then converged, each by cost."""
+    cost = sol.cost if math.isfinite(sol.cost) else math.inf
+    return (0 if sol.success else 1 if sol.kept else 2, cost)
+
+
+def _lowest(branches: list[list[PointSolution]]) -> tuple[PointSolution, ...]:
+    """Point by point the preferred solution of several sweeps in one direction (:func:`_preference`)."""
+    if len(branches) == 1:
+        return tuple(branches[0])
+    return tuple(min(point, key=_preference) for point in zip(*branches))
 
 
 #: Where a row's first point came from in the speed continuation (:class:`SpeedSeed`).
@@ -854,12 +872,29 @@ class SpeedSeed:
     kept: PointSolution
     start: str
 
+    @property
+    def starts(self) -> tuple[str, ...]:
+        """The candidates that are distinct optima: ``start`` first, then every converged candidate
+        whose cost differs from those before it by more than :data:`SEED_RTOL`.
+
+        Each starts a sweep of the branch (a better first point does not make
+        every later point better: the sweeps can follow different families).
+        """
+        out = [self.start]
+        for k in SEED_STARTS:
+            c = self.candidates.get(k)
+            if c is None or k in out or not c.kept or not math.isfinite(c.cost):
+                continue
+            if all(abs(c.cost - self.candidates[o].cost) > SEED_RTOL * abs(c.cost) for o in out):
+                out.append(k)
+        return tuple(out)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the ratio, each candidate's cost and verdict, and which one is kept."""
         def num(v: float) -> float | None:
             return float(v) if math.isfinite(v) else None
 
-        return {"ratio": float(self.ratio), "kept": self.start,
+        return {"ratio": float(self.ratio), "kept": self.start, "branch_starts": list(self.starts),
                 **{f"cost_{k}": num(c.cost) if c.kept else None for k, c in self.candidates.items()},
                 **{f"verified_{k}": bool(c.success) for k, c in self.candidates.items()}}
 
@@ -889,8 +924,11 @@ def speed_seeds(factories: Sequence[Callable[[], RatioSolver]], ratios: np.ndarr
     in a costlier family of gaits (kelly2017 at 0.90 m/s).  So the two end
     ratios are solved along the speeds first: cold at every speed, and
     chained from the slowest speed up and from the fastest down (each from
-    the previous speed's solution at the same ratio); at each speed the
-    best verified of the three starts the branch.  Six tasks of ``executor``.
+    the previous speed's solution at the same ratio).  At each speed every
+    distinct optimum of the three (:attr:`SpeedSeed.starts`) starts a sweep
+    of the branch, and :func:`sweep_grid` keeps, point by point, the best
+    verified of those sweeps, so the map is never worse than the cold
+    start's.  Six tasks of ``executor``.
 
     Parameters
     ----------
@@ -944,9 +982,10 @@ def sweep_map(
     At each speed the ratio grid is swept up and down, warm-started along
     the sweep as in :func:`sweep`, and the lower branch is kept; every point
     keeps its verdict (:meth:`SweepResult.verified`, ``reason``).  Each
-    branch starts from the best verified of its first point solved cold and
-    continued along the speeds from both ends (:func:`speed_seeds`;
-    ``continuation=False``: cold).  The branches are independent tasks of
+    branch's first point is solved cold and continued along the speeds from
+    both ends (:func:`speed_seeds`); the branch is swept from every distinct
+    optimum found there and the best verified solution of each point kept
+    (``continuation=False``: one sweep per branch, from a cold start).  The branches are independent tasks of
     one executor, so a Dask cluster runs them in parallel; a worker builds
     each speed's solver once (the compiled NLP is shared: the walker and
     the step are NLP parameters).

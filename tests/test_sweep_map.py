@@ -127,7 +127,7 @@ def test_committed_map_is_complete_and_consistent():
 
 
 def test_a_slice_of_the_committed_map_resolves():
-    """Re-solve the whole ratio sweep at the lowest speed: the committed costs and verdicts, to 1e-6.
+    """Re-solve the whole ratio sweep at one speed: the committed costs and verdicts, to 1e-6.
 
     The whole grid, not a subset: along a coarser grid the warm starts differ, and the step problem
     has neighbouring local optima (the branches differ at many points), so a subset may end on
@@ -135,7 +135,11 @@ def test_a_slice_of_the_committed_map_resolves():
     """
     rows, meta = _committed()
     inputs = meta["inputs"]
-    ratios, v = inputs["ratios"], inputs["speeds"][0]
+    # a row whose branches both started cold only: re-solved alone (no speed neighbours) it must be the same
+    cold = [v for v in inputs["speeds"]
+            if all(s["branch_starts"] == ["cold"] for s in meta["seeds"] if math.isclose(s["speed"], v))]
+    assert len(meta["seeds"]) == 2 * len(inputs["speeds"]) and cold, "no row of the map started cold only"
+    ratios, v = inputs["ratios"], cold[0]
     res = sweep_map(inputs["preset"], ratios, [v], scaling=inputs["scaling"], step_rule=inputs["step_rule"],
                     inertia_rule=inputs["inertia_rule"], nodes=inputs["nodes"], progress=False)
     stored = [x for x in rows if math.isclose(float(x["speed"]), v)]
@@ -191,21 +195,21 @@ def test_read_map_csv_round_trip(tmp_path):
 
 # ------------------------------------------------------- speed continuation
 class _Families:
-    """Picklable solver with two gait families; a warm start stays in its family.
+    """Picklable solver with gait families; a warm start stays in its family.
 
-    Family "a" costs ``(r - 1)^2 + v``, family "b" ten more.  From the default
-    guess the solver lands in "b" at the speeds in ``cold_b`` (as kelly2017
-    does at 0.90 m/s), else in "a"; family "b" is not verified at ``unverified``.
+    Family "a" costs ``(r - 1)^2 + v``, "b" ten more, and "c" is cheaper
+    than "a" below r = 0.7 and dearer above.  From the default guess the
+    solver lands in ``cold.get(v, "a")`` (kelly2017 lands in a costlier
+    family at 0.90 m/s).
     """
 
-    def __init__(self, v: float, cold_b=(0.9,), unverified=()) -> None:
-        self.v, self.cold_b, self.unverified = v, cold_b, unverified
+    def __init__(self, v: float, cold=None) -> None:
+        self.v, self.cold = v, {0.9: "b"} if cold is None else cold
 
     def __call__(self, r: float, warm):
-        family = warm if warm is not None else ("b" if self.v in self.cold_b else "a")
-        cost = (r - 1.0) ** 2 + self.v + (10.0 if family == "b" else 0.0)
-        ok = not (family == "b" and self.v in self.unverified)
-        return PointSolution(r, cost, ok, warm=family, converged=True, reason=None if ok else "not_trackable")
+        family = warm if warm is not None else self.cold.get(self.v, "a")
+        cost = (r - 1.0) ** 2 + self.v + {"a": 0.0, "b": 10.0, "c": 0.5 * (r - 0.7)}[family]
+        return PointSolution(r, cost, True, warm=family, converged=True)
 
 
 def test_speed_continuation_starts_a_row_in_the_cheaper_family():
@@ -224,12 +228,26 @@ def test_speed_continuation_starts_a_row_in_the_cheaper_family():
     fast = seeds[2, "down"]
     assert fast.ratio == 2.0 and set(fast.candidates) == {"cold", "from_slower"}  # 0.9 is the fastest speed
     assert fast.candidates["cold"].cost == pytest.approx(1 + 0.9 + 10) and fast.kept.cost == pytest.approx(1.9)
+    assert fast.starts == ("from_slower", "cold")  # two distinct optima: the branch is swept from both
     assert set(seeds[1, "up"].candidates) == {"cold", "from_slower", "from_faster"}
-    # from the fastest speed down, the costly family is carried to 0.8 too: the cold start stays the best there
+    # from the fastest speed down, the costly family is carried to 0.8 too; from the slowest up it is not
     assert seeds[1, "up"].candidates["from_faster"].cost == pytest.approx(0.25 + 0.8 + 10)
-    # each branch starts from its seed (not re-solved)
-    assert sweeps[2].up[0] is seeds[2, "up"].kept and sweeps[2].down[-1] is fast.kept
+    assert seeds[1, "up"].starts == ("cold", "from_faster")
+    assert sweeps[2].up[0] is seeds[2, "up"].kept and sweeps[2].down[-1] is fast.kept  # not re-solved
     assert speed_seeds(factories, grid, executor=InProcessExecutor())[2, "up"].start == "from_slower"
+
+
+def test_a_better_first_point_does_not_make_the_rest_of_the_row_worse():
+    """The continued seed is cheaper at the first ratio but leads into a family dearer further on."""
+    grid, speeds = np.array([0.5, 0.6, 1.0, 2.0]), [0.55, 0.6]
+    cold = {0.55: "a", 0.6: "c"}
+    factories = [functools.partial(_Families, v, cold) for v in speeds]
+    sweeps, seeds = sweep_grid(factories, grid, executor=InProcessExecutor(), progress=False, continuation=True)
+    assert seeds[0, "up"].start == "from_faster" and seeds[0, "up"].starts == ("from_faster", "cold")
+    a = (grid - 1) ** 2 + 0.55
+    c = a + 0.5 * (grid - 0.7)
+    np.testing.assert_allclose(sweeps[0].cost_up, np.minimum(a, c), rtol=0, atol=1e-15)  # c at 0.5, 0.6; a after
+    assert sweeps[0].up[0].warm == "c" and sweeps[0].up[2].warm == "a"
 
 
 def test_speed_continuation_keeps_a_verified_seed_over_a_cheaper_unverified_one():
@@ -241,6 +259,9 @@ def test_speed_continuation_keeps_a_verified_seed_over_a_cheaper_unverified_one(
     assert _best_seed({"cold": cheap, "from_slower": ok}) == "from_slower"
     assert _best_seed({"cold": same, "from_faster": ok}) == "cold"  # within SEED_RTOL: the first start wins
     assert _best_seed({"cold": cheap, "from_faster": PointSolution(1.0, math.nan, False)}) == "cold"
+    from biped.sweep import _lowest
+
+    assert _lowest([[cheap, ok], [ok, cheap]]) == (ok, ok)  # point by point the verified one
     with pytest.raises(ValueError, match="continuation"):
         sweep_grid([functools.partial(_Families, 0.8)], [0.5, 1.0], executor=InProcessExecutor(), progress=False,
                    warm_start="a", continuation=True)
