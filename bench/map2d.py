@@ -53,6 +53,14 @@ RATIOS = ratio_grid(0.5, 2.0, 16)
 SPEEDS = np.round(np.arange(0.55, 0.90 + 1e-9, 0.05), 4)
 
 
+def solve_count(res: MapResult) -> tuple[int, int]:
+    """Solves of the speed continuation and in all: cold and chained both ways at the two end
+    ratios of every speed, then each branch swept from each of its distinct first points."""
+    n_seeds = 2 * 3 * len(res.speeds)
+    sweeps = sum(len(row["branch_starts"]) for row in res.seed_rows())
+    return n_seeds, n_seeds + sweeps * (len(res.ratios) - 1)
+
+
 def run(pool) -> tuple[float, MapResult]:
     """Wall time [s] and result of the map through ``pool``."""
     t0 = time.perf_counter()
@@ -113,10 +121,9 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=1, help="runs per executor; the median time is printed")
     p.add_argument("--no-write", action="store_true", help="do not write book/_data/map2d*")
     args = p.parse_args()
-    n_seeds = 2 * 3 * len(SPEEDS)  # the two end ratios at every speed: cold and chained both ways
-    n_solves = 2 * (len(RATIOS) - 1) * len(SPEEDS) + n_seeds
     runs = [run(InProcessExecutor()) for _ in range(args.repeat)]
     t_local, local = float(np.median([t for t, _ in runs])), runs[0][1]
+    n_seeds, n_solves = solve_count(local)
     t0 = time.perf_counter()
     with executor(None if args.scheduler else args.workers, args.scheduler) as pool:
         t_start = time.perf_counter() - t0
