@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = [
     "draw_walker", "plot_snapshots", "animate_walk", "animate_states", "save_gif", "frame_indices",
     "plot_sequence", "plot_torques", "save_gait_gif", "draw_gait", "draw_torques", "gait_frames",
-    "figure_to_data_uri", "GaitFigure",
+    "figure_to_data_uri", "palette_png", "GaitFigure",
 ]
 
 STANCE_COLOR = "tab:blue"
@@ -431,6 +431,42 @@ def figure_to_data_uri(fig: Any, *, dpi: float = 72) -> str:
     # Fixed metadata: the same figure gives the same bytes (deterministic notebook output).
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def palette_png(fig: Any, *, dpi: float | None = None, colors: int = 256) -> bytes:
+    """A matplotlib figure as an 8-bit palette PNG: about a third of the bytes of the RGBA one.
+
+    Line plots and colour maps need far fewer than 256 colours, so the
+    picture looks the same (median-cut palette, no dithering) while the page
+    that shows it gets lighter.  Register it for a notebook's inline figures
+    with ``get_ipython().display_formatter.formatters["image/png"].for_type(Figure, palette_png)``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    dpi : float, optional
+        Resolution (default: the figure's, as the inline backend uses).
+    colors : int
+        Palette size, 2..256.
+
+    Returns
+    -------
+    bytes
+        The PNG (tight bounding box, as the inline backend draws it; no
+        timestamp, so the same figure gives the same bytes).
+    """
+    from PIL import Image
+
+    if not 2 <= int(colors) <= 256:
+        raise ValueError(f"colors must be in 2..256, got {colors!r}")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=fig.dpi if dpi is None else dpi, bbox_inches="tight",
+                facecolor=fig.get_facecolor(), edgecolor=fig.get_edgecolor(), metadata={"Software": None})
+    image = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
+    out = io.BytesIO()
+    image.quantize(colors=int(colors), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
+        out, format="png", optimize=True)
+    return out.getvalue()
 
 
 def draw_gait(ax: Any, gait: Any, *, snapshots: int = 6, title: str | None = None) -> None:

@@ -115,3 +115,30 @@ def test_every_drawing_lives_in_plotting_and_the_old_names_still_import():
         assert getattr(widgets, name) is getattr(plotting, name)
     with pytest.raises(AttributeError):
         gait.no_such_drawing  # noqa: B018
+
+
+def test_palette_png_is_smaller_and_looks_the_same():
+    import io
+
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    from biped.plotting import palette_png
+
+    fig, ax = plt.subplots(figsize=(4, 2), dpi=72)
+    x = np.linspace(0, 1, 12)
+    mesh = ax.pcolormesh(x, x[:6], np.add.outer(x[:5], x[:11]), cmap="viridis")
+    fig.colorbar(mesh)
+    ax.plot(x, x / 2, "w-")
+    full = io.BytesIO()
+    fig.savefig(full, format="png", dpi=72, bbox_inches="tight")
+    small = palette_png(fig)
+    assert small == palette_png(fig)  # deterministic
+    a = np.asarray(Image.open(io.BytesIO(full.getvalue())).convert("RGB"), dtype=float)
+    b = np.asarray(Image.open(io.BytesIO(small)).convert("RGB"), dtype=float)
+    assert a.shape == b.shape and Image.open(io.BytesIO(small)).mode == "P"
+    assert np.abs(a - b).mean() < 2.0  # of 255: the same picture
+    assert len(small) < 0.6 * len(full.getvalue())
+    with pytest.raises(ValueError, match="colors"):
+        palette_png(fig, colors=1)
+    plt.close(fig)
