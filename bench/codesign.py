@@ -10,8 +10,8 @@ local Dask cluster of two workers (:func:`biped.sweep.executor`; its start-up
 is timed apart), and a move of the live slider (:class:`biped.widgets.LiveCodesign`'s
 callback, run without a browser).  Targets (issue 10): simultaneous co-design
 <= 0.1 s; a 25-point warm sweep <= 0.5 s sequential; a slider move <= 50 ms.
-The machine is shared: the times are single runs (the co-design solve and
-the slider medians of 5) and noisy; the CPU column (this process's CPU time
+The machine is shared: the times are single runs (the co-design solve a
+median of 5, the slider of 7 moves) and noisy; the CPU column (this process's CPU time
 over the same span, verification included; Dask workers not counted) is less
 sensitive to the load.
 """
@@ -134,8 +134,11 @@ def main() -> None:
     t0 = mark()
     up = sweep(solver, grid, branches=("up",), warm_start=start, progress=False)
     wall = time.perf_counter() - t0
+    gaits = [pt.data for pt in up.up]
+    ipopt, verify = sum(g.solve_time_s for g in gaits), sum(g.verdict.time_s for g in gaits)
     row(f"sweep warm, up only ({rule})", args.points, wall, wall / args.points,
-        f"{int(up.success.sum())}/{args.points} converged (target 0.5 s)")
+        f"{int(up.success.sum())}/{args.points} verified; IPOPT {ipopt:.3f} s, verify {verify:.3f} s, "
+        f"rest {wall - ipopt - verify:.3f} s (target 0.5 s)")
     t0 = mark()
     both, _ = codesign_sweep(args.preset, ratios=grid, scaling=rule, solver=solver, warm_start=start, progress=False)
     wall = time.perf_counter() - t0

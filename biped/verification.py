@@ -41,10 +41,10 @@ nodes (the kinks of a zero-order hold fall on step boundaries), with each
 stage's input evaluated exactly (the quadratic Hermite–Simpson input is not
 linearised).  The open-loop RK4 matches the adaptive reference
 :func:`biped.gait.resimulate` (DOP853, tolerances 1e-10) to 5e-5 rad/s for
-kelly2017; all checks together take about 3.8 ms for Hermite–Simpson with
-N = 25 on the 2-core test machine at load 0.3 (6 ms before the
+kelly2017; all checks together take about 3.8 ms of CPU for
+Hermite–Simpson with N = 25 on the 2-core test machine (7.2 ms before the
 linearisation for the feedback gains became one compiled function of the
-compact model; ``bench/verify.py``).
+compact model, measured side by side at load 6; ``bench/verify.py``).
 
 Examples
 --------
