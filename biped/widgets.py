@@ -222,8 +222,9 @@ class LiveCodesign:
     ----------
     history : list of (ratio, speed, cost, success, wall_time_s)
         Every solve made by the slider.
-    shown : (float, float, Gait) or None
-        The ratio, speed and gait the picture and readout show.
+    shown : (float, float, Gait or None) or None
+        The ratio, speed and gait the readout shows (gait ``None``: the
+        solve raised, the readout says why and that the picture is older).
     """
 
     def __init__(
@@ -367,11 +368,24 @@ class LiveCodesign:
                 ratio, speed = self._pending
                 self._pending = None
             n_before = len(self.history)
-            gait = self.solve(ratio, speed)
+            try:
+                gait: Any = self.solve(ratio, speed)
+            except Exception as exc:  # noqa: BLE001 - shown in the readout; the slider stays usable
+                gait = exc
             with self._lock:
                 if self._pending is not None:  # superseded while solving: solve the newer values instead
                     continue
-                self._show(ratio, speed, gait, len(self.history) > n_before)
+                if isinstance(gait, Exception):
+                    self._show_error(ratio, speed, gait)
+                else:
+                    self._show(ratio, speed, gait, len(self.history) > n_before)
+
+    def _show_error(self, ratio: float, speed: float, exc: Exception) -> None:
+        self.shown = (ratio, speed, None)
+        if self._view is not None:
+            self._view[2].value = (f"<code>l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s: no solution "
+                                   f"({html.escape(type(exc).__name__)}: {html.escape(str(exc))}); "
+                                   "the picture is of the previous values</code>")
 
     def _show(self, ratio: float, speed: float, gait: Any, solved: bool) -> None:
         self.shown = (ratio, speed, gait)

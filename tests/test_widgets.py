@@ -340,3 +340,27 @@ def test_gait_figure_moves_its_artists_instead_of_making_new_ones(live_solver):
     assert fig.png() == first  # nothing of the other gait is left
     with pytest.raises(ValueError, match="torque curves"):
         GaitFigure(["knee"], torque_limit=100.0, time_limit=0.8).update(g0)
+
+
+def test_live_slider_survives_a_failing_solve(live_solver):
+    """An error in the background solve is shown in the readout; the next move solves again."""
+    from biped.widgets import LiveCodesign
+
+    solver, g0 = live_solver
+
+    class Flaky(_SlowSolver):
+        def solve(self, ratio, *args, **kwargs):
+            if ratio > 1.9:
+                raise ValueError(f"no step at ratio {ratio}")
+            return self.inner.solve(ratio, *args, **kwargs)
+
+    live = LiveCodesign(Flaky(solver, 0.0), [g0], ratio_range=(0.5, 2.0), speed_range=(0.5, 1.0))
+    box = live.widget()
+    ratio_slider, readout = box.children[0].children[0], box.children[1]
+    ratio_slider.value = 1.95
+    live.wait(60)
+    assert live.shown[:2] == (1.95, live.speed) and live.shown[2] is None
+    assert "no solution (ValueError: no step at ratio 1.95)" in readout.value and "previous" in readout.value
+    ratio_slider.value = 1.2
+    live.wait(60)
+    assert live.shown[0] == 1.2 and live.shown[2].converged and "l_t/l_f = 1.20" in readout.value
