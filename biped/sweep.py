@@ -70,6 +70,7 @@ __all__ = [
     "map_step",
     "STEP_RULES",
     "SEED_STARTS",
+    "SEED_RTOL",
     "SpeedSeed",
     "speed_seeds",
     "path_gaps",
@@ -1077,14 +1078,14 @@ def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: s
         re-solve: > 0 where a neighbour's path finds a lower optimum
         (``nan`` where the map or every re-solve is unverified).
     """
+    import functools
+
     from .codesign import FixedRatioSolver
     from .optimisation import preset
 
     cfg = preset(config) if isinstance(config, str) else config
     cfg = cfg.with_(**changes) if changes else cfg
     leg = cfg.walker_params().leg_length
-    import functools
-
     m, n = len(res.speeds), len(res.ratios)
     factories = [functools.partial(FixedRatioSolver, cfg, scaling, None,
                                    map_step(float(v), step_rule, cfg.step.step_length, leg)) for v in res.speeds]

@@ -265,3 +265,22 @@ def test_speed_continuation_keeps_a_verified_seed_over_a_cheaper_unverified_one(
     with pytest.raises(ValueError, match="continuation"):
         sweep_grid([functools.partial(_Families, 0.8)], [0.5, 1.0], executor=InProcessExecutor(), progress=False,
                    warm_start="a", continuation=True)
+
+
+def test_path_gaps_find_a_point_the_map_left_too_high():
+    """Re-solved from its speed neighbours a map point comes back to its optimum; one made 10 % dearer shows it."""
+    import dataclasses
+
+    from biped.sweep import path_gaps
+
+    kw = {"scaling": "leg", "step_rule": "cadence", "nodes": 10}
+    res = sweep_map("kelly2017", [1.0, 1.2], [0.65, 0.7], progress=False, **kw)
+    gaps = path_gaps(res, "kelly2017", **kw)
+    assert gaps.shape == (2, 2) and np.all(np.abs(gaps) < 1e-6)  # the same optima along every path
+    s = res.sweeps[1]
+    dearer = [dataclasses.replace(p, cost=1.1 * p.cost) if i == 0 else p for i, p in enumerate(s.up)]
+    worse = dataclasses.replace(res, sweeps=(res.sweeps[0], dataclasses.replace(
+        s, up=tuple(dearer), down=tuple(dataclasses.replace(p, cost=1.1 * p.cost) if i == 0 else p
+                                        for i, p in enumerate(s.down)))))
+    gaps = path_gaps(worse, "kelly2017", **kw)
+    assert gaps[1, 0] == pytest.approx(1 - 1 / 1.1, rel=1e-5) and np.all(np.abs(gaps[[0, 1, 0], [0, 1, 1]]) < 1e-6)
