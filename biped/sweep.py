@@ -814,20 +814,24 @@ def sweep_grid(
                 raise ValueError("continuation starts each row's first point itself: pass warm_start=None")
             seeds = speed_seeds(factories, r, executor=executor)
         # one branch per distinct first-point optimum (without continuation: one, from warm_start)
-        futures = {executor.submit(_worker_branch, f, r, name, warm_start,
-                                   seeds[j, name].candidates[start] if seeds else None): (j, name)
-                   for j, f in enumerate(factories) for name in BRANCHES
-                   for start in (seeds[j, name].starts if seeds else ("cold",))}
+        starts = {(j, name): seeds[j, name].starts if seeds else ("cold",)
+                  for j in range(len(factories)) for name in BRANCHES}
+        futures = {executor.submit(_worker_branch, factories[j], r, name, warm_start,
+                                   seeds[j, name].candidates[start] if seeds else None): (j, name, start)
+                   for (j, name), names in starts.items() for start in names}
         bar.total = len(r) * len(futures)
         bar.refresh()
-        results: dict[tuple[int, str], list[list[PointSolution]]] = {}
+        results: dict[tuple[int, str, str], list[PointSolution]] = {}
         for future in as_completed(futures):
-            results.setdefault(futures[future], []).append(future.result())
+            results[futures[future]] = future.result()
             bar.update(len(r))
     finally:
         bar.close()
-    out = [SweepResult(r, _lowest(results[j, "up"]), _lowest(results[j, "down"]), rtol=float(rtol))
-           for j in range(len(factories))]
+
+    def kept(j: int, name: str) -> tuple[PointSolution, ...]:  # in the order of starts: the same on any executor
+        return _lowest([results[j, name, start] for start in starts[j, name]])
+
+    out = [SweepResult(r, kept(j, "up"), kept(j, "down"), rtol=float(rtol)) for j in range(len(factories))]
     return (out, seeds) if continuation else out
 
 
