@@ -413,10 +413,10 @@ def _rk4_linearised(actuated: tuple[int, ...]) -> Any:
 
     jac, n_u = _dynamics_jacobian(actuated), len(actuated)
     x, h, p = ca.SX.sym("x", 10), ca.SX.sym("h"), ca.SX.sym("p", len(PARAM_NAMES))
-    inputs = [ca.SX.sym(n, n_u) for n in ("u0", "um", "um2", "u1")]
+    u0, um, u1 = (ca.SX.sym(n, n_u) for n in ("u0", "um", "u1"))
     E = ca.DM(np.eye(10 + n_u)[:10])
     k, dk, total = ca.SX.zeros(10), ca.SX.zeros(10, 10 + n_u), ca.SX.zeros(10, 10 + n_u)
-    for weight, frac, u in zip((1.0, 2.0, 2.0, 1.0), (0.0, 0.5, 0.5, 1.0), inputs[:2] + inputs[1:2] + inputs[3:]):
+    for weight, frac, u in ((1.0, 0.0, u0), (2.0, 0.5, um), (2.0, 0.5, um), (1.0, 1.0, u1)):
         ds = E + frac * h * dk  # d stage / d(x, u)
         k, J = jac(x + frac * h * k, u, p)
         # d xdot / d(x, u) = [[0, I, 0], J] applied to [ds; 0 I]
@@ -424,7 +424,7 @@ def _rk4_linearised(actuated: tuple[int, ...]) -> Any:
         total = total + weight * dk
     step = E + h / 6 * total
     name = f"biped_verify_lin_u{''.join(map(str, actuated))}"
-    fn = ca.Function(name, [x, inputs[0], inputs[1], inputs[3], p, h], [step[:, :10], step[:, 10:]],
+    fn = ca.Function(name, [x, u0, um, u1, p, h], [step[:, :10], step[:, 10:]],
                      ["x", "u0", "um", "u1", "p", "h"], ["A", "B"])
     return compiled(fn, name)
 
@@ -629,8 +629,9 @@ def tracking_replay(gait: Any, feedback: float | None = None, h_max: float = H_V
     The reference ``x_ref`` on the fine grid is the re-simulation restarted at
     every node (so it is the optimised node at each node, and a motion of the
     model with the planned inputs inside each interval).  The RK4 step is
-    linearised along it (the chain rule through the four stages, compiled
-    in one function, on the compact model: :func:`_rk4_linearised`) and the gains come from :func:`tvlqr_gains` with Bryson's rule:
+    linearised along it (the chain rule through the four stages, one
+    compiled function on the compact model, :func:`_rk4_linearised`) and
+    the gains come from :func:`tvlqr_gains` with Bryson's rule:
     ``Q = diag(1 / angle_tol², 1 / rate_tol²)``, ``R = diag(1 / (f u_rms,j)²)``
     with ``f = tolerances["feedback"]`` and ``u_rms,j`` the RMS feedforward
     torque of joint ``j``, and ``P_final = Q T`` (``T`` the step's duration):
