@@ -215,8 +215,9 @@ class LiveCodesign:
     step_rule : {"cadence", "human"}
         How the step follows the speed.
     background : bool
-        Solve in a background thread (a notebook); ``False`` solves inside
-        the slider's callback (scripts, benchmarks).
+        Solve in a background thread (a notebook; :meth:`wait` blocks until
+        the latest move is shown); ``False`` solves inside the slider's
+        callback.
 
     Attributes
     ----------
