@@ -14,9 +14,10 @@ It runs the map twice, through :class:`biped.sweep.InProcessExecutor` and throug
 Dask ``LocalCluster`` of ``--workers`` processes (or an existing cluster),
 prints the wall times, and asserts that both give the same costs and
 verdicts to 1e-8.  Then it measures how path-independent the map is
-(:func:`biped.sweep.path_gaps`: every point re-solved from its two speed
-neighbours' solutions at the same ratio; how much lower can that get?) on
-the same cluster.  The co-design chapter reads the committed map, re-solves
+(:func:`biped.sweep.path_gaps`: every point re-solved from the kept
+solutions of its speed neighbours at the same ratio and of its ratio
+neighbours at the same speed; how much lower can that get?) on the same
+cluster.  The co-design chapter reads the committed map, re-solves
 one speed of it live and checks it; ``tests/test_sweep_map.py`` re-solves a
 slice.  Unless ``--no-write``, it writes
 
@@ -93,10 +94,12 @@ PATH_RTOL = 1e-3
 def path_check(res: MapResult, pool) -> dict:
     """:func:`biped.sweep.path_gaps` of the map, summarised (largest gap, points over :data:`PATH_RTOL`)."""
     t0 = time.perf_counter()
-    gaps = path_gaps(res, PRESET, executor=pool, **MODEL)
+    by_kind = path_gaps(res, PRESET, executor=pool, **MODEL)
+    gaps = np.fmax.reduce(list(by_kind.values()))
     over = [(float(res.speeds[j]), float(res.ratios[i]), float(gaps[j, i])) for j, i in zip(*np.nonzero(gaps > PATH_RTOL))]
-    return {"re_solves": int(2 * (len(res.speeds) - 1) * len(res.ratios)), "time_s": time.perf_counter() - t0,
+    return {"re_solves": int(sum(np.isfinite(g).sum() for g in by_kind.values())), "time_s": time.perf_counter() - t0,
             "checked_points": int(np.isfinite(gaps).sum()), "largest_gap": float(np.nanmax(gaps)),
+            "largest_gap_by_neighbour": {k: float(np.nanmax(g)) for k, g in by_kind.items()},
             "tolerance": PATH_RTOL, "points_over_tolerance": over}
 
 
@@ -145,7 +148,7 @@ def main() -> int:
           f"speed: " + ", ".join(f"{r['speed']:.2f} m/s {r['branch']} (r = {r['ratio']:.1f}) {r['kept']} "
                                   f"{r['cost_' + r['kept']]:.2f} vs cold {r['cost_cold'] or float('nan'):.2f}"
                                   for r in changed))
-    print(f"path check: {check['re_solves']} re-solves from the speed neighbours in {check['time_s']:.1f} s; "
+    print(f"path check: {check['re_solves']} verified re-solves from the neighbours in {check['time_s']:.1f} s; "
           f"largest gap {check['largest_gap']:.2g}; {len(check['points_over_tolerance'])} points lower by more "
           f"than {PATH_RTOL:g}: {check['points_over_tolerance']}")
     if not args.no_write:

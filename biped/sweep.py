@@ -74,6 +74,7 @@ __all__ = [
     "SpeedSeed",
     "speed_seeds",
     "path_gaps",
+    "PATH_NEIGHBOURS",
     "MAP_CSV_COLUMNS",
     "read_map_csv",
 ]
@@ -1057,12 +1058,18 @@ def _worker_resolve(factory: Callable[[], RatioSolver], ratios: np.ndarray, warm
     return [None if w is None else solver(float(r), w) for r, w in zip(ratios, warms)]
 
 
-def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: str = "human",
-              executor: Executor | None = None, **changes: Any) -> np.ndarray:
-    """How much lower each point of a map gets when re-solved from its speed neighbours' solutions.
+#: The neighbours :func:`path_gaps` re-solves a map point from: one speed slower and faster (same
+#: ratio), one ratio lower and higher (same speed).
+PATH_NEIGHBOURS: dict[str, tuple[int, int]] = {"slower": (-1, 0), "faster": (1, 0), "lower": (0, -1), "higher": (0, 1)}
 
-    Every point is solved again, warm-started from the kept solution at the
-    same ratio one speed slower and one speed faster.  If the map were
+
+def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: str = "human",
+              executor: Executor | None = None, **changes: Any) -> dict[str, np.ndarray]:
+    """How much lower each point of a map gets when re-solved from its neighbours' kept solutions.
+
+    Every point is solved again, warm-started from the kept solution of each
+    neighbour of :data:`PATH_NEIGHBOURS` (the speed neighbours at the same
+    ratio, the ratio neighbours at the same speed).  If the map were
     independent of the warm-start path, no such re-solve would be lower.
 
     Parameters
@@ -1073,14 +1080,14 @@ def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: s
     config, scaling, step_rule, **changes
         As for :func:`sweep_map`.
     executor : concurrent.futures.Executor, optional
-        Where the ``2 m`` tasks run (default: this process).
+        Where the tasks run, one per speed and neighbour (default: this process).
 
     Returns
     -------
-    ndarray, shape (m, n)
-        ``(J_map - J_best) / J_map`` with ``J_best`` the lowest verified
-        re-solve: > 0 where a neighbour's path finds a lower optimum
-        (``nan`` where the map or every re-solve is unverified).
+    dict of str -> ndarray, shape (m, n)
+        Per neighbour, ``(J_map - J_re) / J_map`` with ``J_re`` the verified
+        re-solve: > 0 where that path finds a lower optimum (``nan`` where
+        there is no such neighbour or the map or the re-solve is unverified).
     """
     import functools
 
@@ -1094,21 +1101,22 @@ def path_gaps(res: MapResult, config: Any, *, scaling: str = "leg", step_rule: s
     factories = [functools.partial(FixedRatioSolver, cfg, scaling, None,
                                    map_step(float(v), step_rule, cfg.step.step_length, leg)) for v in res.speeds]
     pool = executor if executor is not None else InProcessExecutor()
-    futures = {}
-    for j in range(m):
-        for dj in (-1, 1):
-            if 0 <= j + dj < m:
-                warms = [res.solution(j + dj, i).warm if res.sweeps[j + dj].success[i] else None for i in range(n)]
-                futures[pool.submit(_worker_resolve, factories[j], res.ratios, warms)] = j
-    best = np.full((m, n), np.inf)
+
+    def warm(j: int, i: int) -> Any:
+        return res.solution(j, i).warm if 0 <= j < m and 0 <= i < n and res.sweeps[j].success[i] else None
+
+    futures = {pool.submit(_worker_resolve, factories[j], res.ratios,
+                           [warm(j + dj, i + di) for i in range(n)]): (kind, j)
+               for kind, (dj, di) in PATH_NEIGHBOURS.items() for j in range(m) if 0 <= j + dj < m}
+    again = {kind: np.full((m, n), np.nan) for kind in PATH_NEIGHBOURS}
     for future in as_completed(futures):
-        j = futures[future]
+        kind, j = futures[future]
         for i, sol in enumerate(future.result()):
             if sol is not None and sol.success and math.isfinite(sol.cost):
-                best[j, i] = min(best[j, i], sol.cost)
+                again[kind][j, i] = sol.cost
     cost = np.where(res.verified, res.cost, np.nan)
     with np.errstate(invalid="ignore"):
-        return np.where(np.isfinite(best), (cost - best) / cost, np.nan)
+        return {kind: (cost - c) / cost for kind, c in again.items()}
 
 
 def read_map_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -276,11 +276,14 @@ def test_path_gaps_find_a_point_the_map_left_too_high():
     kw = {"scaling": "leg", "step_rule": "cadence", "nodes": 10}
     res = sweep_map("kelly2017", [1.0, 1.2], [0.65, 0.7], progress=False, **kw)
     gaps = path_gaps(res, "kelly2017", **kw)
-    assert gaps.shape == (2, 2) and np.all(np.abs(gaps) < 1e-6)  # the same optima along every path
+    assert set(gaps) == {"slower", "faster", "lower", "higher"}
+    assert np.isnan(gaps["slower"][0]).all() and np.isnan(gaps["higher"][:, 1]).all()  # no such neighbour
+    both = np.fmax.reduce(list(gaps.values()))
+    assert both.shape == (2, 2) and np.all(np.abs(both) < 1e-6)  # the same optima along every path
     s = res.sweeps[1]
     dearer = [dataclasses.replace(p, cost=1.1 * p.cost) if i == 0 else p for i, p in enumerate(s.up)]
     worse = dataclasses.replace(res, sweeps=(res.sweeps[0], dataclasses.replace(
         s, up=tuple(dearer), down=tuple(dataclasses.replace(p, cost=1.1 * p.cost) if i == 0 else p
                                         for i, p in enumerate(s.down)))))
-    gaps = path_gaps(worse, "kelly2017", **kw)
+    gaps = np.fmax.reduce(list(path_gaps(worse, "kelly2017", **kw).values()))
     assert gaps[1, 0] == pytest.approx(1 - 1 / 1.1, rel=1e-5) and np.all(np.abs(gaps[[0, 1, 0], [0, 1, 1]]) < 1e-6)
