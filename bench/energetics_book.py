@@ -2,9 +2,13 @@
 
 Usage (from the repository root)::
 
-    PYTHONPATH=$PWD python bench/energetics_book.py [--workers 2] [--part all|optima|curves|cadence|multispeed]
+    PYTHONPATH=$PWD python bench/energetics_book.py [--workers 2] [--part all|optima|curves|cadence|multispeed|gear]
 
-Computes, with :mod:`biped.humanstudy`,
+Computes, with :mod:`biped.humanstudy` and :func:`biped.ratiotable.optimum`,
+every solve mesh-refined (:mod:`biped.meshrefine`: a solve rejected as
+``inaccurate_mesh`` is solved again on twice the intervals, up to
+:data:`~biped.meshrefine.MAX_INTERVALS`; the multi-speed part excepted, whose
+losses compare gaits of one mesh),
 
 * ``energetics_optima.csv``: the co-designed ratio (multi-start over
   [0.5, 2]) of the human walker for every cost x mass rule x speed
@@ -17,6 +21,8 @@ Computes, with :mod:`biped.humanstudy`,
   cost and speed against the human relation;
 * ``energetics_multispeed.csv``: one ratio for all speeds (torque-squared and metabolic costs,
   both mass rules) against each speed's own optimum;
+* ``energetics_gear.csv``: RABBIT under the Joule cost with the gear ratio
+  designed too (:func:`biped.humanstudy.gear_design`), both mass rules;
 * ``energetics_meta.json``: per part the command, inputs, commit, whether
   ``biped/`` had uncommitted changes, and the wall time.
 
@@ -34,7 +40,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from biped.humanstudy import HUMAN_COSTS, MASS_RULES, SPEEDS, free_cadence, multispeed, optimum, ratio_curve
+from biped.humanstudy import HUMAN_COSTS, MASS_RULES, SPEEDS, free_cadence, gear_design, multispeed, ratio_curve
+from biped.meshrefine import MAX_INTERVALS
+from biped.ratiotable import optimum
 from biped.sensitivity import markdown_table, write_csv
 from biped.sweep import InProcessExecutor
 
@@ -42,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "book" / "_data"
 CURVE_SPEED = 1.12
 MULTISPEED_COSTS = ("torque_squared", "metabolic")
-PARTS = ("optima", "curves", "cadence", "multispeed")
+PARTS = ("optima", "curves", "cadence", "multispeed", "gear")
 
 
 def optima_jobs() -> list[tuple]:
@@ -59,14 +67,15 @@ def run_optima(executor) -> None:
     rows = [f.result() for f in [executor.submit(optimum, *job) for job in optima_jobs()]]
     write_csv(rows, OUT / "energetics_optima.csv")
     print(markdown_table(rows, ("walker", "cost", "mass_rule", "speed", "ratio", "where", "loss_nominal",
-                                "local_optima", "solves", "converged", "verified_solves", "reason")), flush=True)
+                                "local_optima", "nodes", "meshes", "solves", "converged", "verified_solves",
+                                "reason", "wall_time_s")), flush=True)
 
 
 def run_curves(executor) -> None:
     curves = [f.result() for f in [executor.submit(ratio_curve, *job) for job in curve_jobs()]]
     (OUT / "energetics_curves.json").write_text(json.dumps(curves, indent=0) + "\n", encoding="utf8")
-    print(markdown_table(curves, ("walker", "cost", "mass_rule", "ratio_opt", "cost_opt", "solves",
-                                  "converged_solves", "verified_solves")), flush=True)
+    print(markdown_table(curves, ("walker", "cost", "mass_rule", "ratio_opt", "cost_opt", "nodes_opt", "solves",
+                                  "converged_solves", "verified_solves", "refined_solves")), flush=True)
 
 
 def run_cadence(executor) -> None:
@@ -74,7 +83,7 @@ def run_cadence(executor) -> None:
     rows = [f.result() for f in [executor.submit(free_cadence, *job) for job in jobs]]
     write_csv(rows, OUT / "energetics_cadence.csv")
     print(markdown_table(rows, ("cost", "speed", "step_length", "human_step_length", "cadence", "human_cadence",
-                                "converged", "verified")), flush=True)
+                                "converged", "verified", "nodes")), flush=True)
 
 
 def run_multispeed(executor) -> None:
@@ -83,6 +92,13 @@ def run_multispeed(executor) -> None:
     write_csv(rows, OUT / "energetics_multispeed.csv")
     print(markdown_table(rows, ("cost", "mass_rule", "speed", "ratio_shared", "where", "ratio_own", "loss",
                                 "verified", "success")), flush=True)
+
+
+def run_gear(executor) -> None:
+    rows = [r for f in [executor.submit(gear_design, rule) for rule in MASS_RULES] for r in f.result()]
+    write_csv(rows, OUT / "energetics_gear.csv")
+    print(markdown_table(rows, ("design", "mass_rule", "ratio", "where", "gear", "gear_where", "cost", "saving",
+                                "solves", "verified_solves", "nodes")), flush=True)
 
 
 def _git(*args: str) -> str:
@@ -99,9 +115,11 @@ def main(argv: list[str] | None = None) -> int:
     command = "PYTHONPATH=$PWD python bench/energetics_book.py " + " ".join(sys.argv[1:] if argv is None else argv)
     inputs = {"bounds": [0.5, 2.0], "speeds": list(SPEEDS), "costs": list(HUMAN_COSTS),
               "mass_rules": list(MASS_RULES), "curve_speed": CURVE_SPEED, "curve_points": 13,
-              "multispeed_costs": list(MULTISPEED_COSTS), "nodes": "preset default"}
+              "multispeed_costs": list(MULTISPEED_COSTS), "nodes": "preset default (human 50, robot 25)",
+              "mesh_refinement": f"2N while inaccurate_mesh, up to {MAX_INTERVALS} (multispeed: none)"}
     meta_path = OUT / "energetics_meta.json"
-    runners = {"optima": run_optima, "curves": run_curves, "cadence": run_cadence, "multispeed": run_multispeed}
+    runners = {"optima": run_optima, "curves": run_curves, "cadence": run_cadence, "multispeed": run_multispeed,
+               "gear": run_gear}
     t_all = time.perf_counter()
     executor = InProcessExecutor() if args.workers == 1 else ProcessPoolExecutor(max_workers=args.workers)
     with executor:

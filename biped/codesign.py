@@ -46,6 +46,8 @@ import numpy as np
 
 from .costs import WORK_COSTS
 from .gait import Gait
+from .meshrefine import (MAX_INTERVALS, check_max_intervals, finer_mesh, inaccurate, mesh_label, refine_gait,
+                         with_meshes)
 from .optimisation import OptimisationError, StepConfig, StepProblem, preset
 from .params import (GEAR_BOUNDS, MASS_RULES, PARAM_NAMES, RATIO_LIMITS, Motor, Params, check_gear_bounds,
                      check_ratio, check_ratio_bounds, clamp_ratio, lengths_from_ratio, ratio_param_vector)
@@ -496,6 +498,14 @@ class FixedRatioSolver:
         Nominal walker (default: the config's ``walker``, :meth:`StepConfig.walker_params`).
     step : StepSpec, optional
         The step to walk (default: the configuration's).
+    refine_mesh : bool
+        Mesh refinement of every sweep point (calls, :mod:`biped.meshrefine`):
+        a point rejected as ``"inaccurate_mesh"`` is solved again on 2N,
+        4N... intervals (up to ``max_intervals``) from its coarse gait; the
+        point reports the fine gait, and the sweep goes on warm-starting from
+        the coarse one (its mesh).  :meth:`solve` itself never refines.
+    max_intervals : int
+        Finest mesh of the refinement.
     **changes
         Further :class:`~biped.optimisation.StepConfig` fields (``nodes``, ``method``...).
     """
@@ -506,12 +516,17 @@ class FixedRatioSolver:
         scaling: str = "segment",
         base: Params | None = None,
         step: StepSpec | None = None,
+        *,
+        refine_mesh: bool = False,
+        max_intervals: int = MAX_INTERVALS,
         **changes: Any,
     ) -> None:
         self.config = _config(config, scaling, **changes)
         self.scaling = scaling
         self.base = self.config.walker_params() if base is None else base
         self.step = step
+        self.refine_mesh = bool(refine_mesh)
+        self.max_intervals = check_max_intervals(max_intervals)
         # The walker is an NLP parameter, so one compiled problem serves both rules.
         self.problem = _step_problem(self.config.with_(mass_rule="segment"), self.base)
 
@@ -561,9 +576,18 @@ class FixedRatioSolver:
             raise OptimisationError(gait.status, gait.iterations, self.problem.violations(gait.w, P), gait)
         return gait
 
+    def on_mesh(self, nodes: int) -> "FixedRatioSolver":
+        """The same solver on ``nodes`` intervals (no refinement of its own)."""
+        return FixedRatioSolver(self.config.with_(nodes=int(nodes)), self.scaling, self.base, self.step)
+
+    def refined(self, ratio: float, gait: Gait) -> Gait:
+        """``gait`` (a solve at ``ratio``) solved again on finer meshes while rejected for its mesh."""
+        return refine_gait(lambda n, coarse: self.on_mesh(n).solve(ratio, coarse), gait, self.max_intervals)
+
     def __call__(self, ratio: float, warm: Any | None) -> PointSolution:
-        gait = self.solve(ratio, warm)
-        return PointSolution(float(ratio), float(gait.cost), bool(gait.success), warm=gait, data=gait,
+        coarse = self.solve(ratio, warm)
+        gait = self.refined(ratio, coarse) if self.refine_mesh else coarse
+        return PointSolution(float(ratio), float(gait.cost), bool(gait.success), warm=coarse, data=gait,
                              converged=bool(gait.converged), reason=gait.reason)
 
 
@@ -791,6 +815,18 @@ class CodesignResult:
         ``G`` of each local optimum (same order as :attr:`local_optima`).
     converged_attempts : int
         How many of the :attr:`candidates` IPOPT converged (verified or not).
+    nodes : int
+        The mesh [intervals] of :attr:`gait` and :attr:`gait_fixed` (the one
+        their verdicts are for; finer than the problem's with ``refine_mesh=True``).
+    meshes : tuple of (int, int, int, int)
+        ``(N, solves, converged, verified)`` per mesh tried, coarsest first:
+        the co-design solves on that mesh (on a refined mesh one per distinct
+        coarse optimum), how many IPOPT converged and how many were verified
+        (one entry without refinement; :mod:`biped.meshrefine`).
+    attempts : tuple of Gait
+        The co-design gait of each start on the final mesh (same order as
+        :attr:`candidates`; starts that reached one coarse optimum share its
+        fine solve).
     """
 
     preset: str
@@ -819,6 +855,9 @@ class CodesignResult:
     nominal_gear: float | None = None
     local_optima_gear: tuple[float, ...] = ()
     converged_attempts: int = 0
+    nodes: int = 0
+    meshes: tuple[tuple[int, int, int, int], ...] = ()
+    attempts: tuple[Gait, ...] = dataclasses.field(default=(), repr=False)
 
     @property
     def at_bound(self) -> bool:
@@ -859,6 +898,8 @@ class CodesignResult:
             "gear_at_bound": self.gear_bound is not None,
             "gear_bound": self.gear_bound,
             "nominal_gear": self.nominal_gear,
+            "nodes": self.nodes,
+            "meshes": [{"nodes": n, "solves": k, "converged": c, "verified": v} for n, k, c, v in self.meshes],
         }
 
     @property
@@ -909,6 +950,8 @@ def codesign(
     design_gear: bool = False,
     gear_bounds: Sequence[float] = GEAR_BOUNDS,
     prune_starts: bool = False,
+    refine_mesh: bool = False,
+    max_intervals: int = MAX_INTERVALS,
     **changes: Any,
 ) -> CodesignResult:
     """Simultaneous co-design of the tibia/femur ratio (and the gear ratio), compared with the nominal walker.
@@ -951,6 +994,17 @@ def codesign(
     prune_starts : bool
         Skip a start lying between an earlier start and the optimum it
         reached (same basin, presumably); fewer solves, still multi-start.
+    refine_mesh : bool
+        Mesh refinement (:mod:`biped.meshrefine`): while the nominal solve or
+        any co-design solve is rejected as ``"inaccurate_mesh"``, solve the
+        whole co-design again on twice the intervals, each solve warm-started
+        from its coarse gait interpolated onto the fine mesh (the fixed-ratio
+        problem at the coarse optimum's ratio first, then the co-design from
+        it: the design is re-optimised, not only re-checked; starts that
+        reached one coarse optimum share its fine solve).  Every number of
+        the result is then on one mesh, :attr:`CodesignResult.nodes`.
+    max_intervals : int
+        Finest mesh the refinement may use (default :data:`biped.meshrefine.MAX_INTERVALS`).
     **changes
         Further :class:`~biped.optimisation.StepConfig` fields.
 
@@ -966,6 +1020,7 @@ def codesign(
     """
     bounds = check_ratio_bounds(ratio_bounds)
     problem = _problem_for(config, bounds, scaling, base, problem, design_gear, gear_bounds, changes)
+    check_max_intervals(max_intervals)
     base = problem.base
     if fixed is None:
         home = (preset(config) if isinstance(config, str) else config).step
@@ -975,7 +1030,68 @@ def codesign(
     designs = [problem.design_values()] + _start_designs(problem, default_starts(bounds) if starts is None else starts)
     t0 = time.perf_counter()
     gait, tried = _multistart(problem, fixed, designs, step, prune_starts)
-    return _result(problem, base, bounds, gait, fixed, time.perf_counter() - t0, tried)
+    meshes = [_mesh_counts(problem, [g for _, g in tried])]
+    if refine_mesh:
+        problem, fixed, gait, tried, meshes = _refine(problem, fixed, gait, tried, step, max_intervals, meshes)
+    return _result(problem, base, bounds, gait, fixed, time.perf_counter() - t0, tried, tuple(meshes))
+
+
+def _mesh_counts(problem: CodesignProblem, gaits: Sequence[Gait]) -> tuple[int, int, int, int]:
+    return (problem.config.nodes, len(gaits), sum(bool(g.converged) for g in gaits),
+            sum(bool(g.success) for g in gaits))
+
+
+def _cheapest(gaits: Sequence[Gait]) -> Gait:
+    """The least-cost verified gait, else the least-cost converged one, else the least-cost one."""
+    pool = [g for g in gaits if g.success] or [g for g in gaits if g.converged] or list(gaits)
+    return min(pool, key=lambda g: g.cost if math.isfinite(g.cost) else math.inf)
+
+
+def _same_optimum(a: Gait, b: Gait, bounds: tuple[float, float]) -> bool:
+    """Whether two converged co-design gaits are one local optimum (:func:`distinct_optima`'s tolerance)."""
+    lo, hi = bounds
+    ra, rb = (clamp_ratio(g.design["ratio"], bounds) for g in (a, b))
+    return (a.converged and b.converged and abs(ra - rb) <= SAME_OPTIMUM_TOL * (hi - lo)
+            and abs(a.cost - b.cost) <= SAME_OPTIMUM_TOL * max(abs(b.cost), ZERO_COST))
+
+
+def _history(coarse: Gait, fine: Gait) -> Gait:
+    """``fine`` with the meshes of ``coarse`` and its own (``stats["meshes"]``)."""
+    return with_meshes(fine, [*(coarse.stats.get("meshes") or [(coarse.nodes, mesh_label(coarse))]),
+                              (fine.nodes, mesh_label(fine))])
+
+
+def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple[float, Gait]],
+            step: StepSpec | None, max_intervals: int, meshes: list[tuple[int, int, int, int]]):
+    """The co-design solved again on 2N, 4N... while a solve is rejected for its mesh (``codesign(refine_mesh=True)``).
+
+    Returns the fine problem, nominal gait, best gait, attempts (same starts)
+    and the per-mesh counts.
+    """
+    while inaccurate([fixed] + [g for _, g in tried]):
+        nodes = finer_mesh(problem.config.nodes, max_intervals)
+        if nodes is None:
+            break
+        problem = CodesignProblem(problem.config.with_(nodes=nodes), problem.scaling, problem.ratio_bounds,
+                                  problem.base, gear_bounds=problem.gear_bounds)
+        solver = FixedRatioSolver(problem.config, problem.scaling, problem.base, step)
+        fixed = _history(fixed, solver.solve(problem.base.ratio, fixed))
+        done: list[tuple[Gait, Gait]] = []  # (coarse optimum, its fine solve)
+        fine_tried = []
+        for r0, coarse in tried:
+            fine = next((f for c, f in done if _same_optimum(c, coarse, problem.ratio_bounds)), None)
+            if fine is None:
+                # the fixed-ratio problem at the coarse optimum first: a primal guess interpolated straight
+                # into the co-design NLP ends far away (1000 iterations, human walker)
+                r = clamp_ratio(coarse.design["ratio"], problem.ratio_bounds) if coarse.converged else r0
+                start = solver.solve(r, coarse if coarse.converged else fixed)
+                fine = _history(coarse, problem.solve(start, r, step=step, initial_gear=coarse.design.get("gear")))
+                done.append((coarse, fine))
+            fine_tried.append((r0, fine))
+        tried = fine_tried
+        meshes.append(_mesh_counts(problem, [f for _, f in done]))
+        best = _cheapest([f for _, f in done])
+    return problem, fixed, best, tried, meshes
 
 
 def nominal_gait(solver: FixedRatioSolver, home: StepSpec | None = None) -> Gait:
@@ -1085,7 +1201,8 @@ def _start_designs(problem: CodesignProblem, starts: Iterable[Any]) -> list[list
 
 
 def _result(problem: CodesignProblem, base: Params, bounds: tuple[float, float], gait: Gait, fixed: Gait,
-            wall: float, tried: list[tuple[float, Gait]]) -> CodesignResult:
+            wall: float, tried: list[tuple[float, Gait]],
+            meshes: tuple[tuple[int, int, int, int], ...] = ()) -> CodesignResult:
     """The :class:`CodesignResult` of a co-design optimum ``gait`` against the nominal ``fixed``."""
     # IPOPT relaxes bounds by ~1e-8 (bound_relax_factor); report the design inside them.
     r = clamp_ratio(gait.design["ratio"], bounds)
@@ -1110,7 +1227,8 @@ def _result(problem: CodesignProblem, base: Params, bounds: tuple[float, float],
         nominal_gear=problem.nominal_gear,
         local_optima_gear=() if gb is None else tuple(next(gg for rr, c, gg in converged if (rr, c) == o)
                                                       for o in optima),
-        converged_attempts=len(converged),
+        converged_attempts=len(converged), nodes=int(problem.config.nodes), meshes=meshes,
+        attempts=tuple(g for _, g in tried),
     )
 
 
@@ -1214,7 +1332,8 @@ def codesign_sweep(
     if solver is None:
         solver = FixedRatioSolver(config, scaling, base, step, **changes)
     # what a Dask worker calls once to build (or load from the cache) its own solver
-    factory = functools.partial(_ratio_solver, solver.config, scaling, solver.base, solver.step, {})
+    factory = functools.partial(_ratio_solver, solver.config, scaling, solver.base, solver.step,
+                                {"refine_mesh": solver.refine_mesh, "max_intervals": solver.max_intervals})
     result = sweep(solver, ratios, warm_start=warm_start, factory=factory, workers=workers, scheduler=scheduler,
                    processes=processes, progress=progress)
     refined = refine_minimum(solver, result) if refine else None

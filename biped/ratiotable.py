@@ -42,6 +42,10 @@ and returns one row (a dict) per combination with the columns
 ``success``, ``reason``
     the reported optimum and the human-ratio solve both verified, else the
     reason (:attr:`biped.codesign.CodesignResult.reason`);
+``nodes``, ``meshes``
+    the mesh [intervals] of every number of the row and the verified / solves
+    on each mesh tried (:func:`mesh_text`; mesh refinement, on by default:
+    :func:`biped.codesign.codesign`'s ``refine_mesh``);
 ``solve_time_s``
     wall time of the co-design attempts [s].
 
@@ -50,6 +54,12 @@ ratio bounds (:func:`biped.codesign.default_starts`), i.e. global over the
 interval as far as multi-start can tell; with ``starts=()`` it is local and
 the table says so only through ``starts == 1``.  The combinations are
 independent solves and go through an executor (:func:`biped.sweep.executor`).
+
+This module is the one home of the co-design *row*: :func:`optimum` builds the
+energetics chapter's row (:mod:`biped.humanstudy`, ``bench/energetics_book.py``)
+for a walker of :data:`WALKERS` (Winter's human, or RABBIT under the ``joule``
+cost), :func:`table_case` the table's row above from the same co-design
+(:func:`_case`).
 """
 
 from __future__ import annotations
@@ -58,13 +68,19 @@ import math
 import time
 from typing import Any, Sequence
 
-from .codesign import DEFAULT_RATIO_BOUNDS, codesign
+from .codesign import DEFAULT_RATIO_BOUNDS, CodesignResult, FixedRatioSolver, codesign
+from .codesign import nominal_gait as codesign_nominal_gait
+from .energetics import gait_costs
+from .gait import Gait
+from .meshrefine import MAX_INTERVALS
+from .optimisation import StepConfig, preset
 from .params import Params
-from .steps import human_step
+from .steps import StepSpec, human_step
 from .sweep import executor
 
-__all__ = ["TABLE_COSTS", "TABLE_MASS_RULES", "TABLE_SPEEDS", "CADENCES", "RATIO_TABLE_COLUMNS",
-           "human_ratio_table", "table_case", "table_cases"]
+__all__ = ["TABLE_COSTS", "TABLE_MASS_RULES", "TABLE_SPEEDS", "CADENCES", "RATIO_TABLE_COLUMNS", "WALKERS",
+           "human_step_at", "walker_config", "nominal_gait", "mesh_text", "optimum", "human_ratio_table",
+           "table_case", "table_cases"]
 
 #: Costs of the table (the ``joule`` cost is a robot's).
 TABLE_COSTS: tuple[str, ...] = ("torque_squared", "positive_work", "metabolic")
@@ -78,13 +94,150 @@ CADENCES: tuple[str, ...] = ("fixed", "free")
 RATIO_TABLE_COLUMNS: tuple[str, ...] = (
     "cost", "mass_rule", "cadence", "speed", "step_length", "duration", "steps_per_minute", "ratio", "where",
     "human_ratio", "objective", "objective_human", "reduction", "cot_mechanical", "cot_metabolic",
-    "local_optima", "starts", "converged", "verified", "success", "reason", "solve_time_s",
+    "local_optima", "starts", "converged", "verified", "success", "reason", "nodes", "meshes", "solve_time_s",
 )
+#: The two walkers: preset, costs, and configuration changes.
+WALKERS: dict[str, dict[str, Any]] = {
+    "human": {"preset": "human", "costs": TABLE_COSTS, "cost": "metabolic", "changes": {}},
+    "robot": {"preset": "kelly2017", "costs": ("joule",), "cost": "joule",
+              "changes": {"walker": "rabbit", "inertia_rule": "physical"}},
+}
+
+
+def human_step_at(speed: float) -> StepSpec:
+    """The human step at ``speed`` [m/s] for Winter's walker: ``D = s(v)``, ``T = D / v`` (:func:`biped.steps.human_step`)."""
+    return human_step(speed, leg_length=Params.human().leg_length)
+
+
+def walker_config(walker: str, cost: str, speed: float | None = None, **changes: Any) -> StepConfig:
+    """The step problem of a walker under a cost (``speed``: the human step at it; ``None``: the preset's).
+
+    Raises
+    ------
+    ValueError
+        For an unknown walker (or, from :func:`biped.optimisation.preset`, cost).
+    """
+    if walker not in WALKERS:
+        raise ValueError(f"unknown walker {walker!r}; expected one of {tuple(WALKERS)}")
+    spec = WALKERS[walker]
+    fields = {**spec["changes"], "cost": cost, **changes}
+    if speed is not None:
+        fields["step"] = human_step_at(speed)
+    return preset(spec["preset"], **fields)
+
+
+def nominal_gait(solver: FixedRatioSolver, walker: str) -> Gait:
+    """The walker's own-ratio optimum, continued from its preset's step (:func:`biped.codesign.nominal_gait`).
+
+    Every start of the multi-start co-design is warm-started from this gait.
+    """
+    return codesign_nominal_gait(solver, preset(WALKERS[walker]["preset"]).step)
+
+
+def mesh_text(meshes: Sequence[Sequence[int]]) -> str:
+    """``"50: 5/6; 100: 2/2"``: verified / solves on each mesh of :attr:`biped.codesign.CodesignResult.meshes`."""
+    return "; ".join(f"{m[0]}: {m[-1]}/{m[1]}" for m in meshes)
+
+
+def _case(walker: str, cost: str, mass_rule: str, speed: float | None, *, cadence: str = "fixed",
+          bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS, starts: Sequence[float] | None = None,
+          prune_starts: bool = False, refine_mesh: bool = True, max_intervals: int = MAX_INTERVALS,
+          nodes: int | None = None) -> tuple[CodesignResult, float]:
+    """The multi-start co-design behind a row, from the walker's nominal gait, and its wall time [s]."""
+    if cadence not in CADENCES:
+        raise ValueError(f"cadence must be one of {CADENCES}, got {cadence!r}")
+    changes: dict[str, Any] = {"free_duration": cadence == "free"}
+    if nodes is not None:
+        changes["nodes"] = int(nodes)
+    config = walker_config(walker, cost, speed, **changes)
+    t0 = time.perf_counter()
+    fixed = nominal_gait(FixedRatioSolver(config, mass_rule), walker)
+    res = codesign(config, scaling=mass_rule, ratio_bounds=bounds, starts=starts, fixed=fixed,
+                   prune_starts=prune_starts, refine_mesh=refine_mesh, max_intervals=max_intervals)
+    return res, time.perf_counter() - t0
+
+
+def _distinct(gaits: Sequence[Gait]) -> list[Gait]:
+    """The distinct solves among the attempts (on a refined mesh starts may share one)."""
+    return list({id(g): g for g in gaits}.values())
+
+
+def optimum(walker: str, cost: str, mass_rule: str, speed: float | None = None, *,
+            bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS, starts: Sequence[float] | None = None,
+            keep: bool = False, refine_mesh: bool = True, max_intervals: int = MAX_INTERVALS,
+            nodes: int | None = None) -> dict[str, Any]:
+    """The co-designed ratio of one walker, cost, mass rule and speed, multi-started over the bounds.
+
+    The energetics chapter's row (``book/_data/energetics_optima.csv``).
+
+    Parameters
+    ----------
+    walker : {"human", "robot"}
+    cost : str
+        A cost of the walker (:data:`WALKERS`).
+    mass_rule : {"segment", "leg"}
+    speed : float, optional
+        Walking speed [m/s] with the human step there (``None``: the preset's step).
+    bounds : (float, float)
+        Bounds of the ratio.
+    starts : sequence of float, optional
+        Start ratios besides the nominal one (default :func:`biped.codesign.default_starts`).
+    keep : bool
+        Also return the optimal gait (key ``gait``) and the nominal one (``gait_nominal``).
+    refine_mesh, max_intervals
+        Mesh refinement of the co-design (:func:`biped.codesign.codesign`,
+        :mod:`biped.meshrefine`; on by default: every number of the row is
+        on the first mesh where none of its solves fails the mesh check).
+    nodes : int, optional
+        Intervals to start from (default: the walker's preset, 50 for the
+        human and 25 for the robot).
+
+    Returns
+    -------
+    dict
+        ``walker, cost, mass_rule, speed, step_length`` [m], ``duration`` [s],
+        ``nominal_ratio``, ``ratio`` (best converged), ``where``
+        (``interior``/``lower``/``upper``), ``cost_opt`` and ``cost_nominal``
+        (the objective, in the cost's units, at the optimum and at the
+        walker's own ratio), ``loss_nominal`` (``cost_nominal / cost_opt - 1``),
+        ``local_optima`` (count) and ``optima`` (``"r:J; ..."``, cheapest
+        first), ``cot_metabolic`` of the optimal gait, the verdict of the
+        optimum (``verified``, ``reason``) and of the nominal gait
+        (``nominal_verified``), ``nodes`` (the mesh of the row), the
+        co-design solves on that mesh (``solves``, ``converged``,
+        ``verified_solves``, ``reasons``; one per distinct coarse optimum on a
+        refined mesh), ``starts``, ``meshes`` (:func:`mesh_text`) and
+        ``wall_time_s``.
+    """
+    res, wall = _case(walker, cost, mass_rule, speed, bounds=bounds, starts=starts, refine_mesh=refine_mesh,
+                      max_intervals=max_intervals, nodes=nodes)
+    final = _distinct(res.attempts)
+    row = {
+        "walker": walker, "cost": cost, "mass_rule": mass_rule,
+        "speed": float(res.gait.step_length / res.gait.duration),
+        "step_length": float(res.gait.step_length), "duration": float(res.gait.duration),
+        "nominal_ratio": float(res.nominal_ratio), "ratio": float(res.ratio), "where": res.bound or "interior",
+        "cost_opt": float(res.cost), "cost_nominal": float(res.cost_fixed),
+        "loss_nominal": float(res.cost_fixed / res.cost - 1.0) if res.cost > 0 else math.nan,
+        "local_optima": len(res.local_optima),
+        "optima": "; ".join(f"{r:.3f}:{c:.5g}" for r, c in res.local_optima),
+        "cot_metabolic": float(gait_costs(res.gait)["cot_metabolic"]),
+        "verified": bool(res.gait.success), "reason": res.gait.reason or "",
+        "nominal_verified": bool(res.gait_fixed.success), "nodes": int(res.nodes),
+        "solves": len(final), "converged": sum(bool(g.converged) for g in final),
+        "verified_solves": sum(bool(g.success) for g in final),
+        "reasons": "; ".join(sorted({g.reason for g in final if not g.success and g.reason})),
+        "starts": len(res.attempts), "meshes": mesh_text(res.meshes), "wall_time_s": round(wall, 1),
+    }
+    if keep:
+        row.update(gait=res.gait, gait_nominal=res.gait_fixed)
+    return row
 
 
 def table_case(cost: str, mass_rule: str, cadence: str, speed: float, *,
                ratio_bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS, starts: Sequence[float] | None = None,
-               prune_starts: bool = True, nodes: int | None = None) -> dict[str, Any]:
+               prune_starts: bool = True, nodes: int | None = None, refine_mesh: bool = True,
+               max_intervals: int = MAX_INTERVALS) -> dict[str, Any]:
     """One row of :func:`human_ratio_table` (columns :data:`RATIO_TABLE_COLUMNS`).
 
     Raises
@@ -94,15 +247,10 @@ def table_case(cost: str, mass_rule: str, cadence: str, speed: float, *,
     """
     if cadence not in CADENCES:
         raise ValueError(f"cadence must be one of {CADENCES}, got {cadence!r}")
-    step = human_step(speed, leg_length=Params.human().leg_length)
-    changes: dict[str, Any] = {"cost": cost, "step": step, "free_duration": cadence == "free"}
-    if nodes is not None:
-        changes["nodes"] = int(nodes)
-    t0 = time.perf_counter()
-    res = codesign("human", ratio_bounds=ratio_bounds, scaling=mass_rule, starts=starts,
-                   prune_starts=prune_starts, **changes)
+    step = human_step_at(speed)
+    res, wall = _case("human", cost, mass_rule, speed, cadence=cadence, bounds=ratio_bounds, starts=starts,
+                      prune_starts=prune_starts, refine_mesh=refine_mesh, max_intervals=max_intervals, nodes=nodes)
     g = res.gait
-    attempts = [ok for _, _, _, ok in res.candidates]
     costs = g.stats.get("costs", {})
     return {
         "cost": cost, "mass_rule": mass_rule, "cadence": cadence, "speed": float(step.speed),
@@ -114,9 +262,9 @@ def table_case(cost: str, mass_rule: str, cadence: str, speed: float, *,
         "cot_mechanical": float(costs.get("cot_mechanical", math.nan)),
         "cot_metabolic": float(costs.get("cot_metabolic", math.nan)),
         "local_optima": tuple((float(r), float(c)) for r, c in res.local_optima),
-        "starts": len(attempts), "converged": res.converged_attempts,
-        "verified": sum(attempts), "success": bool(res.success), "reason": res.reason,
-        "solve_time_s": time.perf_counter() - t0,
+        "starts": len(res.candidates), "converged": res.converged_attempts,
+        "verified": sum(ok for _, _, _, ok in res.candidates), "success": bool(res.success), "reason": res.reason,
+        "nodes": int(res.nodes), "meshes": mesh_text(res.meshes), "solve_time_s": wall,
     }
 
 
@@ -132,7 +280,8 @@ def table_cases(costs: Sequence[str], mass_rules: Sequence[str], cadences: Seque
 def human_ratio_table(costs: Sequence[str] = TABLE_COSTS, mass_rules: Sequence[str] = TABLE_MASS_RULES,
                       speeds: Sequence[float] = TABLE_SPEEDS, cadences: Sequence[str] = CADENCES, *,
                       ratio_bounds: Sequence[float] = DEFAULT_RATIO_BOUNDS, starts: Sequence[float] | None = None,
-                      prune_starts: bool = True, nodes: int | None = None, workers: int | None = None,
+                      prune_starts: bool = True, nodes: int | None = None, refine_mesh: bool = True,
+                      max_intervals: int = MAX_INTERVALS, workers: int | None = None,
                       scheduler: str | None = None) -> list[dict[str, Any]]:
     """The optimal ratio of Winter's walker for every cost x mass rule x cadence x speed.
 
@@ -148,6 +297,8 @@ def human_ratio_table(costs: Sequence[str] = TABLE_COSTS, mass_rules: Sequence[s
         spread over the bounds besides the human ratio, pruned).
     nodes : int, optional
         Intervals (default: the ``human`` preset's 50).
+    refine_mesh, max_intervals
+        Mesh refinement of each case (:func:`biped.codesign.codesign`).
     workers, scheduler
         Run the cases on a Dask cluster (:func:`biped.sweep.executor`);
         default in this process.
@@ -159,7 +310,8 @@ def human_ratio_table(costs: Sequence[str] = TABLE_COSTS, mass_rules: Sequence[s
         docstring), in the order cost, mass rule, cadence, speed.
     """
     cases = table_cases(costs, mass_rules, cadences, speeds)
-    options = {"ratio_bounds": tuple(ratio_bounds), "starts": starts, "prune_starts": prune_starts, "nodes": nodes}
+    options = {"ratio_bounds": tuple(ratio_bounds), "starts": starts, "prune_starts": prune_starts, "nodes": nodes,
+               "refine_mesh": refine_mesh, "max_intervals": max_intervals}
     with executor(workers, scheduler) as pool:
         futures = [pool.submit(table_case, *case, **options) for case in cases]
         return [f.result() for f in futures]

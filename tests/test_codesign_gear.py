@@ -11,6 +11,7 @@ solved as ordinary step problems).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -85,6 +86,29 @@ def test_joule_cost_recomputed_with_the_designed_gear(gear_result):
     assert g.stats["costs"]["joule"] == pytest.approx(joule, rel=1e-9)
     assert gait_costs(g)["joule"] == pytest.approx(joule, rel=1e-9)
     assert g.cost == pytest.approx(joule, rel=1e-6)  # the objective is the Joule loss itself
+
+
+@pytest.mark.parametrize("field, factor, cost_factor", [("resistance", 3.0, 3.0), ("torque_constant", 2.0, 0.25)])
+def test_motor_constants_scale_the_joule_cost_not_its_optimum(monkeypatch, gear_result, field, factor, cost_factor):
+    # RABBIT's k_t and R are placeholders (biped.params.Motor.rabbit): the Joule cost is R / k_t^2 times
+    # a function of the design, so changing them must scale J* and leave (r*, G*) where they are
+    import biped.codesign
+    import biped.costs
+
+    motor = biped.costs._MOTOR
+    monkeypatch.setattr(biped.costs, "_MOTOR", dataclasses.replace(motor, **{field: getattr(motor, field) * factor}))
+    caches = (biped.codesign._codesign_problem, biped.codesign._step_problem)
+    for c in caches:
+        c.cache_clear()  # the compiled problems hold the old constants
+    try:
+        r = codesign(CONFIG, design_gear=True, starts=())
+    finally:
+        for c in caches:
+            c.cache_clear()
+    assert r.success, r.reason
+    assert r.cost == pytest.approx(gear_result.cost * cost_factor, rel=1e-6)
+    assert r.ratio == pytest.approx(gear_result.ratio, abs=1e-5)
+    assert r.gear == pytest.approx(gear_result.gear, rel=1e-5)
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.25])

@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from biped.codesign import SAME_OPTIMUM_TOL, bound_status
-from biped.humanstudy import HUMAN_COSTS, MASS_RULES, SPEEDS, human_step_at, optimum, read_rows, walker_config
+from biped.humanstudy import HUMAN_COSTS, MASS_RULES, SPEEDS, read_rows
+from biped.ratiotable import human_step_at, optimum, walker_config
 
 DATA = Path(__file__).resolve().parents[1] / "book" / "_data"
 
