@@ -1001,7 +1001,9 @@ def codesign(
         from its coarse gait interpolated onto the fine mesh (the fixed-ratio
         problem at the coarse optimum's ratio first, then the co-design from
         it: the design is re-optimised, not only re-checked; starts that
-        reached one coarse optimum share its fine solve).  Every number of
+        reached one coarse optimum share its fine solve), and the nominal
+        start once more from the fine nominal gait (the nominal start keeps
+        the better of the two).  Every number of
         the result is then on one mesh, :attr:`CodesignResult.nodes`.
     max_intervals : int
         Finest mesh the refinement may use (default :data:`biped.meshrefine.MAX_INTERVALS`).
@@ -1076,6 +1078,10 @@ def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple
                                   problem.base, gear_bounds=problem.gear_bounds)
         solver = FixedRatioSolver(problem.config, problem.scaling, problem.base, step)
         fixed = _history(fixed, solver.solve(problem.base.ratio, fixed))
+        # the nominal start again, from the fine nominal gait: refining only the coarse optima can keep a
+        # coarse gait family that the fine mesh prices above the nominal walker's own optimum
+        fresh = problem.solve(fixed, problem.design_values()[0], step=step)
+        fresh = with_meshes(fresh, [(fresh.nodes, mesh_label(fresh))])
         done: list[tuple[Gait, Gait]] = []  # (coarse optimum, its fine solve)
         fine_tried = []
         for r0, coarse in tried:
@@ -1088,9 +1094,11 @@ def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple
                 fine = _history(coarse, problem.solve(start, r, step=step, initial_gear=coarse.design.get("gear")))
                 done.append((coarse, fine))
             fine_tried.append((r0, fine))
+        fine_tried[0] = (fine_tried[0][0], _cheapest([fresh, fine_tried[0][1]]))
         tried = fine_tried
-        meshes.append(_mesh_counts(problem, [f for _, f in done]))
-        best = _cheapest([f for _, f in done])
+        solves = [fresh] + [f for _, f in done]
+        meshes.append(_mesh_counts(problem, solves))
+        best = _cheapest(solves)
     return problem, fixed, best, tried, meshes
 
 

@@ -49,6 +49,8 @@ import math
 import time
 from typing import Any, Sequence
 
+import numpy as np
+
 from .codesign import DEFAULT_RATIO_BOUNDS, FixedRatioSolver, bound_status, codesign, default_starts
 from .energetics import human_cadence, human_step_length
 from .meshrefine import MAX_INTERVALS, refine_gait
@@ -240,7 +242,9 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
         with ``mass_rule``, ``ratio``, ``where`` (of the ratio), ``gear``,
         ``gear_where``, ``cost`` [J], ``saving`` (``1 - cost / nominal``),
         ``local_optima``, ``solves``, ``verified_solves``, ``verified`` (the
-        row's gait), ``nodes`` (its mesh) and ``wall_time_s``.
+        row's gait), ``nodes`` (its mesh), ``u_max`` (its largest joint
+        torque [N m]), ``u_limit`` (the joint torque the motors allow at its
+        gear, ``torque_limit G / 50`` [N m]) and ``wall_time_s``.
     """
     config = walker_config("robot", "joule", constraints=GEAR_CONSTRAINTS)
     rows = []
@@ -254,7 +258,8 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
                          "where": "nominal", "gear": 50.0, "gear_where": "nominal", "cost": float(res.cost_fixed),
                          "saving": 0.0, "local_optima": 1, "solves": 1,
                          "verified_solves": int(res.gait_fixed.success), "verified": bool(res.gait_fixed.success),
-                         "nodes": int(res.gait_fixed.nodes), "wall_time_s": math.nan})
+                         "nodes": int(res.gait_fixed.nodes), "u_max": float(np.abs(res.gait_fixed.u).max()),
+                         "u_limit": float(config.torque_limit), "wall_time_s": math.nan})
             nominal = float(res.cost_fixed)
         rows.append({"design": design, "mass_rule": mass_rule, "ratio": float(res.ratio),
                      "where": res.bound or "interior", "gear": float(res.gear) if gear else 50.0,
@@ -262,6 +267,8 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
                      "saving": 1.0 - float(res.cost) / nominal, "local_optima": len(res.local_optima),
                      "solves": len(final), "verified_solves": sum(bool(g.success) for g in final),
                      "verified": bool(res.gait.success), "nodes": int(res.nodes),
+                     "u_max": float(np.abs(res.gait.u).max()),
+                     "u_limit": float(config.torque_limit * (res.gear if gear else 50.0) / 50.0),
                      "wall_time_s": round(time.perf_counter() - t0, 1)})
     return rows
 

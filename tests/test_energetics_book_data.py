@@ -62,6 +62,56 @@ def test_rows_are_consistent(optima):
         assert listed[0][1] >= r["cost_opt"] * (1 - SAME_OPTIMUM_TOL) or r["verified"]
 
 
+def _levels(row):
+    # "50: 5/6; 100: 2/2" -> [(50, 5, 6), (100, 2, 2)]
+    return [(int(n), *map(int, vs.split("/"))) for n, vs in (m.split(": ") for m in row["meshes"].split("; "))]
+
+
+def test_every_chapter_solve_is_verified_on_the_mesh_it_reports(optima):
+    # the target of issue 12: 100 % of the chapter's solves converged and verified
+    for r in optima:
+        assert r["verified"] and r["nominal_verified"], (r["walker"], r["cost"], r["mass_rule"], r["speed"])
+        assert r["verified_solves"] == r["converged"] == r["solves"] >= 1, r["meshes"]
+    curves = json.loads((DATA / "energetics_curves.json").read_text())
+    assert all(c["verified_solves"] == c["solves"] and all(c["verified"]) for c in curves)
+    assert all(r["verified"] for r in read_rows(DATA / "energetics_cadence.csv"))
+    assert all(r["verified"] and r["success"] for r in read_rows(DATA / "energetics_multispeed.csv"))
+    assert all(r["verified"] and r["verified_solves"] == r["solves"] for r in read_rows(DATA / "energetics_gear.csv"))
+
+
+def test_mesh_columns_are_consistent(optima):
+    preset_nodes = {"human": 50, "robot": 25}
+    for r in optima:
+        levels = _levels(r)
+        # refinement starts on the preset's mesh, doubles, and reports the last mesh
+        assert levels[0][0] == preset_nodes[r["walker"]]
+        assert [n for n, _, _ in levels] == [levels[0][0] * 2**k for k in range(len(levels))]
+        assert levels[-1][0] == r["nodes"] and levels[-1][1:] == (r["verified_solves"], r["solves"])
+        # on a refined mesh: the nominal start afresh and one solve per distinct coarse optimum
+        assert all(0 <= v <= n for _, v, n in levels) and r["solves"] <= r["starts"] + 1
+
+
+def test_gear_rows_compare_three_designs():
+    from biped.params import GEAR_BOUNDS
+
+    rows = read_rows(DATA / "energetics_gear.csv")
+    assert {(r["design"], r["mass_rule"]) for r in rows} == {
+        (d, rule) for d in ("nominal", "ratio", "ratio+gear") for rule in MASS_RULES}
+    for rule in MASS_RULES:
+        nominal, alone, both = (next(r for r in rows if (r["design"], r["mass_rule"]) == (d, rule))
+                                for d in ("nominal", "ratio", "ratio+gear"))
+        assert (nominal["ratio"], nominal["gear"]) == (1.0, 50.0) and alone["gear"] == 50.0
+        # each design has the previous one inside its feasible set
+        assert both["cost"] <= alone["cost"] * (1 + 1e-6) and alone["cost"] <= nominal["cost"] * (1 + 1e-6)
+        assert GEAR_BOUNDS[0] <= both["gear"] <= GEAR_BOUNDS[1] and 0.5 <= both["ratio"] <= 2.0
+        assert both["where"] == (bound_status(both["ratio"], (0.5, 2.0)) or "interior")
+        assert both["gear_where"] == (bound_status(both["gear"], GEAR_BOUNDS) or "interior")
+        for r in (alone, both):
+            assert math.isclose(r["saving"], 1 - r["cost"] / nominal["cost"], rel_tol=1e-5, abs_tol=1e-7)
+            # the joint torque the motors allow scales with the gear (motor_torque: 100 N m at G = 50)
+            assert math.isclose(r["u_limit"], 100.0 * r["gear"] / 50.0, rel_tol=1e-6)
+
+
 def test_human_rows_walk_the_human_step(optima):
     # s / L = (v / sqrt(g L))^0.42 with Winter's leg 0.53 H, written out here
     L = 0.53 * 1.75
@@ -109,7 +159,7 @@ def test_multispeed_rows_share_one_ratio():
 
 def test_meta_names_the_command_and_commit():
     meta = json.loads((DATA / "energetics_meta.json").read_text())
-    for part in ("optima", "curves", "cadence", "multispeed"):
+    for part in ("optima", "curves", "cadence", "multispeed", "gear"):
         assert meta[part]["command"].startswith("PYTHONPATH=$PWD python bench/energetics_book.py")
         assert len(meta[part]["commit"]) == 40
 
@@ -121,8 +171,8 @@ def test_one_row_recomputed_matches_the_data(optima):
     assert abs(live["ratio"] - stored["ratio"]) < 1e-3
     assert math.isclose(live["cost_opt"], stored["cost_opt"], rel_tol=1e-4)
     assert math.isclose(live["cost_nominal"], stored["cost_nominal"], rel_tol=1e-4)
-    assert (live["solves"], live["converged"], live["verified_solves"]) == (
-        stored["solves"], stored["converged"], stored["verified_solves"])
+    assert (live["solves"], live["converged"], live["verified_solves"], live["nodes"], live["meshes"]) == (
+        stored["solves"], stored["converged"], stored["verified_solves"], stored["nodes"], stored["meshes"])
 
 
 def test_bad_input_names_the_value(tmp_path):
@@ -135,7 +185,8 @@ def test_bad_input_names_the_value(tmp_path):
 
 
 def test_the_row_agrees_with_the_package_ratio_table(optima):
-    # biped.ratiotable (branch energy-core) builds the same human table with its own code path
+    # biped.ratiotable.table_case (the package's table) shares the chapter's co-design (one home, _case);
+    # its own columns must still give the stored row
     from biped.ratiotable import table_case
 
     stored = _row(optima, "human", "torque_squared", "leg", 1.12)
