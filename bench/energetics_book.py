@@ -97,7 +97,7 @@ def run_multispeed(executor) -> None:
 def run_gear(executor) -> None:
     rows = [r for f in [executor.submit(gear_design, rule) for rule in MASS_RULES] for r in f.result()]
     write_csv(rows, OUT / "energetics_gear.csv")
-    print(markdown_table(rows, ("design", "mass_rule", "ratio", "where", "gear", "gear_where", "cost", "saving",
+    print(markdown_table(rows, ("design", "mass_rule", "ratio", "where", "gear", "gear_where", "joule", "saving",
                                 "solves", "verified_solves", "nodes")), flush=True)
 
 

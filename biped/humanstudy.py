@@ -240,7 +240,8 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
     list of dict
         Three rows (``design``: ``"nominal"``, ``"ratio"``, ``"ratio+gear"``)
         with ``mass_rule``, ``ratio``, ``where`` (of the ratio), ``gear``,
-        ``gear_where``, ``cost`` [J], ``saving`` (``1 - cost / nominal``),
+        ``gear_where``, ``joule`` (the Joule cost [J]), ``saving``
+        (``1 - joule / nominal``),
         ``local_optima``, ``solves``, ``verified_solves``, ``verified`` (the
         row's gait), ``nodes`` (its mesh), ``u_max`` (its largest joint
         torque [N m]), ``u_limit`` (the joint torque the motors allow at its
@@ -255,7 +256,7 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
         final = list({id(g): g for g in res.attempts}.values())
         if design == "ratio":
             rows.append({"design": "nominal", "mass_rule": mass_rule, "ratio": float(res.nominal_ratio),
-                         "where": "nominal", "gear": 50.0, "gear_where": "nominal", "cost": float(res.cost_fixed),
+                         "where": "nominal", "gear": 50.0, "gear_where": "nominal", "joule": float(res.cost_fixed),
                          "saving": 0.0, "local_optima": 1, "solves": 1,
                          "verified_solves": int(res.gait_fixed.success), "verified": bool(res.gait_fixed.success),
                          "nodes": int(res.gait_fixed.nodes), "u_max": float(np.abs(res.gait_fixed.u).max()),
@@ -263,7 +264,7 @@ def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int 
             nominal = float(res.cost_fixed)
         rows.append({"design": design, "mass_rule": mass_rule, "ratio": float(res.ratio),
                      "where": res.bound or "interior", "gear": float(res.gear) if gear else 50.0,
-                     "gear_where": (res.gear_bound or "interior") if gear else "fixed", "cost": float(res.cost),
+                     "gear_where": (res.gear_bound or "interior") if gear else "fixed", "joule": float(res.cost),
                      "saving": 1.0 - float(res.cost) / nominal, "local_optima": len(res.local_optima),
                      "solves": len(final), "verified_solves": sum(bool(g.success) for g in final),
                      "verified": bool(res.gait.success), "nodes": int(res.nodes),

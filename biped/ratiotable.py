@@ -205,13 +205,15 @@ def optimum(walker: str, cost: str, mass_rule: str, speed: float | None = None, 
         optimum (``verified``, ``reason``) and of the nominal gait
         (``nominal_verified``), ``nodes`` (the mesh of the row), the
         co-design solves on that mesh (``solves``, ``converged``,
-        ``verified_solves``, ``reasons``; one per distinct coarse optimum on a
-        refined mesh), ``starts``, ``meshes`` (:func:`mesh_text`) and
-        ``wall_time_s``.
+        ``verified_solves``; on a refined mesh the nominal start afresh and
+        one per distinct coarse optimum: :attr:`biped.codesign.CodesignResult.meshes`),
+        ``reasons`` (of the starts' final gaits), ``starts``, ``meshes``
+        (:func:`mesh_text`) and ``wall_time_s``.
     """
     res, wall = _case(walker, cost, mass_rule, speed, bounds=bounds, starts=starts, refine_mesh=refine_mesh,
                       max_intervals=max_intervals, nodes=nodes)
     final = _distinct(res.attempts)
+    _, solves, converged, verified = res.meshes[-1]  # every solve on the row's mesh (refined: the fresh nominal too)
     row = {
         "walker": walker, "cost": cost, "mass_rule": mass_rule,
         "speed": float(res.gait.step_length / res.gait.duration),
@@ -224,8 +226,7 @@ def optimum(walker: str, cost: str, mass_rule: str, speed: float | None = None, 
         "cot_metabolic": float(gait_costs(res.gait)["cot_metabolic"]),
         "verified": bool(res.gait.success), "reason": res.gait.reason or "",
         "nominal_verified": bool(res.gait_fixed.success), "nodes": int(res.nodes),
-        "solves": len(final), "converged": sum(bool(g.converged) for g in final),
-        "verified_solves": sum(bool(g.success) for g in final),
+        "solves": solves, "converged": converged, "verified_solves": verified,
         "reasons": "; ".join(sorted({g.reason for g in final if not g.success and g.reason})),
         "starts": len(res.attempts), "meshes": mesh_text(res.meshes), "wall_time_s": round(wall, 1),
     }

@@ -102,12 +102,12 @@ def test_gear_rows_compare_three_designs():
                                 for d in ("nominal", "ratio", "ratio+gear"))
         assert (nominal["ratio"], nominal["gear"]) == (1.0, 50.0) and alone["gear"] == 50.0
         # each design has the previous one inside its feasible set
-        assert both["cost"] <= alone["cost"] * (1 + 1e-6) and alone["cost"] <= nominal["cost"] * (1 + 1e-6)
+        assert both["joule"] <= alone["joule"] * (1 + 1e-6) and alone["joule"] <= nominal["joule"] * (1 + 1e-6)
         assert GEAR_BOUNDS[0] <= both["gear"] <= GEAR_BOUNDS[1] and 0.5 <= both["ratio"] <= 2.0
         assert both["where"] == (bound_status(both["ratio"], (0.5, 2.0)) or "interior")
         assert both["gear_where"] == (bound_status(both["gear"], GEAR_BOUNDS) or "interior")
         for r in (alone, both):
-            assert math.isclose(r["saving"], 1 - r["cost"] / nominal["cost"], rel_tol=1e-5, abs_tol=1e-7)
+            assert math.isclose(r["saving"], 1 - r["joule"] / nominal["joule"], rel_tol=1e-5, abs_tol=1e-7)
             # the joint torque the motors allow scales with the gear (motor_torque: 100 N m at G = 50)
             assert math.isclose(r["u_limit"], 100.0 * r["gear"] / 50.0, rel_tol=1e-6)
 
