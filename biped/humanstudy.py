@@ -223,7 +223,8 @@ GEAR_CONSTRAINTS: tuple[str, ...] = tuple(c for c in walker_config("robot", "jou
                                           if c != "torque_bounds") + ("motor_torque",)
 
 
-def gear_design(mass_rule: str, *, refine_mesh: bool = True, max_intervals: int = MAX_INTERVALS) -> list[dict[str, Any]]:
+def gear_design(mass_rule: str, *, refine_mesh: bool = True,
+                max_intervals: int = MAX_INTERVALS) -> list[dict[str, Any]]:
     """RABBIT under the Joule cost: nominal design, ratio designed, ratio and gear designed together.
 
     The robot of :data:`biped.ratiotable.WALKERS` at Kelly's step with

@@ -105,7 +105,10 @@ WALKERS: dict[str, dict[str, Any]] = {
 
 
 def human_step_at(speed: float) -> StepSpec:
-    """The human step at ``speed`` [m/s] for Winter's walker: ``D = s(v)``, ``T = D / v`` (:func:`biped.steps.human_step`)."""
+    """The human step at ``speed`` [m/s] for Winter's walker: ``D = s(v)``, ``T = D / v``.
+
+    (:func:`biped.steps.human_step` at Winter's leg length.)
+    """
     return human_step(speed, leg_length=Params.human().leg_length)
 
 
