@@ -33,32 +33,22 @@ from sphinx.util.inspect import object_description
 MARKER = "<!-- biped-api-modules -->"
 API_DOCNAME = "book/api"
 
-#: Chapter order of the modules (kinematics, Lagrangian, solver, impact,
-#: optimisation, co-design, then the chapters being written: control,
-#: energetics, engines), then the infrastructure. Core modules missing from
-#: the package are reported as planned; the others appear when they exist.
+#: Chapter order of the modules: the model (kinematics, Lagrangian, impact),
+#: integration and simulation, optimisation (configuration, vector layout,
+#: constraint registry, transcription, NLP solver, guesses, problem,
+#: verification, mesh refinement), co-design, walking, energetics, engines,
+#: then the infrastructure.  Core modules missing from the package are
+#: reported as planned; a module not listed here comes last.
 ORDER: tuple[str, ...] = (
-    "params",
-    "kinematics",
-    "dynamics",
-    "solver",
-    "impact",
-    "simulate",
-    "plotting",
-    "steps",
-    "optimisation",
-    "gait",
-    "verification",
-    "compact",
-    "codesign",
-    "sweep",
-    "widgets",
+    "params", "kinematics", "dynamics", "compact", "impact",
+    "solver", "simulate", "plotting",
+    "steps", "problems", "layout", "blocks", "transcription", "nlpsolver", "guesses", "optimisation",
+    "gait", "verification", "meshrefine", "costs",
+    "codesign", "sweep", "sensitivity", "widgets",
     "control",
-    "energetics",
-    "engines",
-    "export",
-    "cache",
-    "cli",
+    "energetics", "multispeed", "ratiotable", "humanstudy",
+    "engines", "export",
+    "cache", "files", "cli",
 )
 #: Modules the book cannot do without; reported as planned when missing.
 CORE: tuple[str, ...] = (

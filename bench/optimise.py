@@ -110,7 +110,7 @@ def ipopt_split(problem) -> dict[str, float]:
     import re
 
     from biped.nlpsolver import ipopt
-    from biped.optimisation import solver_options
+    from biped.nlpsolver import solver_options
 
     opts = solver_options(problem.config, False, {"ipopt.print_level": 3, "ipopt.print_timing_statistics": "yes"})
     solver = ipopt("split", problem._nlp, opts, compiled=problem.compiled, simplify=problem.config.fast_solve)

@@ -33,11 +33,56 @@ import subprocess
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .cache import cache_dir, compiler_available, read_entry, warn_cache, write_entry
 
-__all__ = ["ipopt", "nlp_key", "simplified_oracle", "FLAGS"]
+if TYPE_CHECKING:
+    from .problems import StepConfig
+
+__all__ = ["ipopt", "nlp_key", "simplified_oracle", "solver_options", "FAST_SOLVE_OPTIONS", "WARM_MU_INIT", "FLAGS"]
+
+#: IPOPT's barrier parameter at the start of a warm start.  Measured and not
+#: taken: 1e-7 (tol/10) saves one iteration of kelly2017 HS-25 at ratio 1 -> 1.05
+#: (3 instead of 4) but costs three at 1.25 (9 instead of 6); the adaptive
+#: barrier update saves one at 1.05, 0.8 and 1.25 but moves two of the
+#: co-design chapter's multi-start candidates to the other optimum at r = 2.
+WARM_MU_INIT = 1e-5
+
+#: IPOPT options of :attr:`StepConfig.fast_solve` (KKT solves without MUMPS's scaling and residual checks).
+FAST_SOLVE_OPTIONS: dict[str, Any] = {
+    "ipopt.mumps_scaling": 0,
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.fast_step_computation": "yes",
+}
+
+
+def solver_options(config: StepConfig, warm: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The ``nlpsol`` options of a cold (``warm=False``) or warm-started solve of ``config``; ``extra`` wins."""
+    opts: dict[str, Any] = {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+        "calc_lam_p": False,  # nothing reads the parameters' multipliers; they cost a sweep of the graph
+        "ipopt.tol": config.tol,
+        "ipopt.max_iter": config.max_iter,
+    }
+    if config.fast_solve:
+        opts.update(FAST_SOLVE_OPTIONS)
+    if not warm and config.multipliers == "zero":
+        # no least-squares multiplier estimate: one KKT factorisation less (StepConfig.multipliers)
+        opts["ipopt.constr_mult_init_max"] = 0.0
+    elif warm:
+        opts.update({
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": WARM_MU_INIT,
+            "ipopt.warm_start_bound_push": 1e-8,
+            "ipopt.warm_start_slack_bound_push": 1e-8,
+            "ipopt.warm_start_mult_bound_push": 1e-8,
+        })
+    opts.update(extra or {})
+    return opts
+
 
 #: Compiler flags of the oracle library (-O1: most of -O2's speed for a fraction of its compile time).
 FLAGS: tuple[str, ...] = ("-O1", "-shared", "-fPIC")

@@ -426,7 +426,7 @@ def test_ratio_design_rejects_bad_bounds(kwargs, message):
 
 # ------------------------------------------------------ IPOPT options
 def test_fast_solve_gives_the_same_optimum_and_iterations():
-    from biped.optimisation import FAST_SOLVE_OPTIONS, solver_options
+    from biped.nlpsolver import FAST_SOLVE_OPTIONS, solver_options
 
     fast_cfg = preset("kelly2017", nodes=10)
     assert fast_cfg.fast_solve and not preset("seed_c").fast_solve
