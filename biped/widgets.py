@@ -29,7 +29,8 @@ from __future__ import annotations
 import html
 import json
 import re
-from typing import Any, Sequence
+import threading
+from typing import Any, NamedTuple, Sequence
 
 __all__ = ["figure_to_data_uri", "static_slider_html", "map_slider_html", "gait_drawing", "POSE_POINTS", "draw_gait",
            "draw_torques", "max_torque", "gait_frames", "LiveCodesign"]
@@ -177,6 +178,14 @@ def max_torque(gait: Any, samples: int = 401) -> float:
 
 
 # --------------------------------------------------------------- live slider
+class _View(NamedTuple):
+    """The widgets :class:`LiveCodesign` writes to."""
+
+    readout: Any  # ipywidgets.HTML
+    image: Any  # ipywidgets.Image
+    figure: Any  # biped.plotting.GaitFigure
+
+
 class LiveCodesign:
     """An ipywidgets slider pair (ratio, walking speed) that re-solves the step on every move.
 
@@ -240,8 +249,6 @@ class LiveCodesign:
         step_rule: str = "cadence",
         background: bool = True,
     ) -> None:
-        import threading
-
         from .params import Params
         from .sweep import STEP_RULES
 
@@ -269,7 +276,7 @@ class LiveCodesign:
         self._pending: tuple[float, float] | None = None  # the latest values not yet solved
         self._worker: threading.Thread | None = None
         self._running = False  # the background thread is draining requests (set and cleared under the lock)
-        self._view: Any = None  # (sliders, readout, image, figure) once widget() is built
+        self._view: _View | None = None  # once widget() is built
 
     def nearest(self, ratio: float, speed: float) -> Any | None:
         """The known (converged) solution closest to ``(ratio, speed)``, or ``None``."""
@@ -319,7 +326,7 @@ class LiveCodesign:
         joints = [JOINTS[i] for i in self.solver.problem.model.actuated]
         figure = GaitFigure(joints, torque_limit=100.0, time_limit=1.05 * slowest)
         readout, image = w.HTML(), w.Image(format="png")
-        self._view = (r_slider, v_slider, readout, image, figure)
+        self._view = _View(readout, image, figure)
 
         def moved(*_: Any) -> None:
             self.request(r_slider.value, v_slider.value)
@@ -337,8 +344,6 @@ class LiveCodesign:
         A request made while a solve runs replaces any earlier one that has
         not started (superseded moves are dropped).
         """
-        import threading
-
         with self._lock:
             self._pending = (float(ratio), float(speed))
             if self.background and not self._running:
@@ -348,7 +353,7 @@ class LiveCodesign:
             if self.background and self._view is not None and self.shown is not None:
                 # under the lock: a result shown later overwrites this, never the other way round
                 r, v, _ = self.shown
-                self._view[2].value = (f"<code>solving at l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s …; "
+                self._view.readout.value = (f"<code>solving at l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s …; "
                                        f"the picture is still l_t/l_f = {r:.2f}, v = {v:.2f} m/s</code>")
         if not self.background:
             self._drain()
@@ -384,7 +389,7 @@ class LiveCodesign:
     def _show_error(self, ratio: float, speed: float, exc: Exception) -> None:
         self.shown = (ratio, speed, None)
         if self._view is not None:
-            self._view[2].value = (f"<code>l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s: no solution "
+            self._view.readout.value = (f"<code>l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s: no solution "
                                    f"({html.escape(type(exc).__name__)}: {html.escape(str(exc))}); "
                                    "the picture is of the previous values</code>")
 
@@ -392,7 +397,7 @@ class LiveCodesign:
         self.shown = (ratio, speed, gait)
         if self._view is None:
             return
-        _, _, readout, image, figure = self._view
+        readout, image, figure = self._view
         state = "verified" if gait.success else f"not verified ({gait.reason}; IPOPT: {gait.status})"
         how = (f"re-solved in {gait.iterations} iterations, {1e3 * self.history[-1][4]:.0f} ms" if solved
                else "already solved")

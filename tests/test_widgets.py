@@ -99,15 +99,27 @@ def test_bad_input(args, kwargs, match):
         static_slider_html(*args, **kwargs)
 
 
-@pytest.mark.browser
-def test_static_slider_moves_in_chromium(tmp_path):
-    """The generated slider passes the book's browser checker on a bare page."""
+def _chromium_problems(tmp_path, head, body):
+    """The book's browser checker on a bare page of ``head`` and ``body`` (skips without Debian chromium)."""
     if not Path("/usr/bin/chromium").exists():
         pytest.skip("Debian chromium not installed")
     playwright = pytest.importorskip("playwright.sync_api")
     sys.path.insert(0, str(Path(__file__).parent))
     import browser_check
 
+    (tmp_path / "index.html").write_text(f"<!doctype html><html><head><meta charset='utf-8'>{head}</head>"
+                                         f"<body>{body}</body></html>")
+    with browser_check.serve(tmp_path) as url, playwright.sync_playwright() as pw:
+        browser = browser_check.launch(pw)
+        try:
+            return browser_check.check_page(browser, url + "index.html")
+        finally:
+            browser.close()
+
+
+@pytest.mark.browser
+def test_static_slider_moves_in_chromium(tmp_path):
+    """The generated slider passes the book's browser checker on a bare page."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,14 +132,7 @@ def test_static_slider_moves_in_chromium(tmp_path):
         frames.append([figure_to_data_uri(fig, dpi=20)])
         plt.close(fig)
     body = static_slider_html("ratio", frames, ["a", "b", "c"])
-    (tmp_path / "index.html").write_text(f"<!doctype html><html><head><meta charset='utf-8'></head><body>{body}</body></html>")
-    with browser_check.serve(tmp_path) as url, playwright.sync_playwright() as pw:
-        browser = browser_check.launch(pw)
-        try:
-            problems = browser_check.check_page(browser, url + "index.html")
-        finally:
-            browser.close()
-    assert problems == []
+    assert _chromium_problems(tmp_path, "", body) == []
 
 
 # ------------------------------------------------------ two-axis map slider
@@ -202,12 +207,6 @@ def test_gait_drawing_of_a_real_gait():
 @pytest.mark.browser
 def test_map_slider_passes_the_checker_in_chromium(tmp_path):
     """Both axes move picture and readout; legible in the theme's light and dark mode."""
-    if not Path("/usr/bin/chromium").exists():
-        pytest.skip("Debian chromium not installed")
-    playwright = pytest.importorskip("playwright.sync_api")
-    sys.path.insert(0, str(Path(__file__).parent))
-    import browser_check
-
     from biped.widgets import map_slider_html
 
     args, kwargs = _map_args(3, 3)
@@ -217,15 +216,7 @@ def test_map_slider_passes_the_checker_in_chromium(tmp_path):
              "html[data-theme=dark] { --pst-color-text-base: #ced6dd; --pst-color-text-muted: #9ca4af; "
              "--pst-color-background: #121212; } html[data-theme=dark] body { background: #121212; } "
              "html[data-theme=dark] div.output.text_html { background: #ced6dd; color: #222832; }</style>")
-    (tmp_path / "index.html").write_text(f"<!doctype html><html><head><meta charset='utf-8'>{theme}</head>"
-                                         f'<body><div class="output text_html">{body}</div></body></html>')
-    with browser_check.serve(tmp_path) as url, playwright.sync_playwright() as pw:
-        browser = browser_check.launch(pw)
-        try:
-            problems = browser_check.check_page(browser, url + "index.html")
-        finally:
-            browser.close()
-    assert problems == []
+    assert _chromium_problems(tmp_path, theme, f'<div class="output text_html">{body}</div>') == []
 
 
 def test_live_slider_walks_the_human_step_like_the_map():
@@ -278,7 +269,7 @@ def _rendered(gait, ratio, speed, live):
     from biped.kinematics import JOINTS
     from biped.plotting import GaitFigure
 
-    figure = live._view[4]
+    figure = live._view.figure
     fresh = GaitFigure([JOINTS[i] for i in gait.actuated], torque_limit=100.0, time_limit=figure.time_limit)
     fresh.update(gait, title=f"l_t/l_f = {ratio:.2f}, v = {speed:.2f} m/s")
     return fresh.png()
