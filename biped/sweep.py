@@ -169,16 +169,22 @@ def ratio_grid(lo: float, hi: float, n: int) -> np.ndarray:
     return np.linspace(lo, hi, int(n))
 
 
+def _check_grid(values: Any, name: str, min_size: int, unit: str = "") -> np.ndarray:
+    """``values`` as a strictly increasing 1-d array of at least ``min_size`` finite positive numbers."""
+    a = np.asarray(values, dtype=float)
+    if a.ndim != 1 or a.size < min_size:
+        what = "value" if min_size == 1 else "values"
+        raise ValueError(f"{name} must be a 1-d grid of at least {min_size} {what}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        bad = a[~np.isfinite(a) | (a <= 0)][0]
+        raise ValueError(f"{name} must be finite and > 0{unit}, got {bad!r}")
+    if np.any(np.diff(a) <= 0):
+        raise ValueError(f"{name} must be strictly increasing")
+    return a
+
+
 def _check_ratios(ratios: Any) -> np.ndarray:
-    r = np.asarray(ratios, dtype=float)
-    if r.ndim != 1 or r.size < 2:
-        raise ValueError(f"ratios must be a 1-d grid of at least 2 values, got shape {r.shape}")
-    if not np.all(np.isfinite(r)) or np.any(r <= 0):
-        bad = r[~np.isfinite(r) | (r <= 0)][0]
-        raise ValueError(f"ratios must be finite and > 0, got {bad!r}")
-    if np.any(np.diff(r) <= 0):
-        raise ValueError("ratios must be strictly increasing")
-    return r
+    return _check_grid(ratios, "ratios", 2)
 
 
 @dataclass(frozen=True)
@@ -743,15 +749,7 @@ class MapResult:
 
 
 def _check_speeds(speeds: Any) -> np.ndarray:
-    v = np.asarray(speeds, dtype=float)
-    if v.ndim != 1 or v.size < 1:
-        raise ValueError(f"speeds must be a 1-d grid of at least 1 value, got shape {v.shape}")
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        bad = v[~np.isfinite(v) | (v <= 0)][0]
-        raise ValueError(f"speeds must be finite and > 0 m/s, got {bad!r}")
-    if np.any(np.diff(v) <= 0):
-        raise ValueError("speeds must be strictly increasing")
-    return v
+    return _check_grid(speeds, "speeds", 1, " m/s")
 
 
 def sweep_grid(
