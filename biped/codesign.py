@@ -46,8 +46,8 @@ import numpy as np
 
 from .costs import WORK_COSTS
 from .gait import Gait
-from .meshrefine import (MAX_INTERVALS, check_max_intervals, finer_mesh, inaccurate, mesh_label, refine_gait,
-                         with_meshes)
+from .meshrefine import (MAX_INTERVALS, after_mesh, check_max_intervals, finer_mesh, inaccurate, mesh_history,
+                         refine_gait, with_meshes)
 from .optimisation import OptimisationError, StepConfig, StepProblem, preset
 from .params import (GEAR_BOUNDS, MASS_RULES, PARAM_NAMES, RATIO_LIMITS, Motor, Params, check_gear_bounds,
                      check_ratio, check_ratio_bounds, clamp_ratio, lengths_from_ratio, ratio_param_vector)
@@ -70,6 +70,7 @@ __all__ = [
     "check_ratio_bounds",
     "default_starts",
     "distinct_optima",
+    "same_optimum",
     "with_motor",
     "codesign",
     "codesign_sweep",
@@ -123,13 +124,20 @@ def distinct_optima(points: Sequence[tuple[float, float]], bounds: Sequence[floa
     >>> distinct_optima([(1.2, 5.0), (1.2001, 5.0001), (0.7, 6.0)], (0.5, 2.0))
     ((1.2, 5.0), (0.7, 6.0))
     """
-    lo, hi = bounds
     out: list[tuple[float, float]] = []
     for r, c in sorted(((float(r), float(c)) for r, c in points if math.isfinite(c)), key=lambda rc: rc[1]):
-        if not any(abs(r - r1) <= tol * (hi - lo) and abs(c - c1) <= tol * max(abs(c1), ZERO_COST)
-                   for r1, c1 in out):
+        if not any(same_optimum((r, c), kept, bounds, tol) for kept in out):
             out.append((r, c))
     return tuple(out)
+
+
+def same_optimum(point: tuple[float, float], reference: tuple[float, float], bounds: Sequence[float],
+                 tol: float = SAME_OPTIMUM_TOL) -> bool:
+    """Whether two ``(ratio, cost)`` points are one local optimum: within ``tol`` of the bound range in
+    the ratio and of the reference's cost (at least :data:`ZERO_COST`) in the cost."""
+    (r, c), (r1, c1) = point, reference
+    lo, hi = bounds
+    return abs(r - r1) <= tol * (hi - lo) and abs(c - c1) <= tol * max(abs(c1), ZERO_COST)
 
 
 # ===================================================================== design
@@ -1050,17 +1058,9 @@ def _cheapest(gaits: Sequence[Gait]) -> Gait:
 
 
 def _same_optimum(a: Gait, b: Gait, bounds: tuple[float, float]) -> bool:
-    """Whether two converged co-design gaits are one local optimum (:func:`distinct_optima`'s tolerance)."""
-    lo, hi = bounds
+    """Whether two converged co-design gaits are one local optimum (:func:`same_optimum`)."""
     ra, rb = (clamp_ratio(g.design["ratio"], bounds) for g in (a, b))
-    return (a.converged and b.converged and abs(ra - rb) <= SAME_OPTIMUM_TOL * (hi - lo)
-            and abs(a.cost - b.cost) <= SAME_OPTIMUM_TOL * max(abs(b.cost), ZERO_COST))
-
-
-def _history(coarse: Gait, fine: Gait) -> Gait:
-    """``fine`` with the meshes of ``coarse`` and its own (``stats["meshes"]``)."""
-    return with_meshes(fine, [*(coarse.stats.get("meshes") or [(coarse.nodes, mesh_label(coarse))]),
-                              (fine.nodes, mesh_label(fine))])
+    return a.converged and b.converged and same_optimum((ra, a.cost), (rb, b.cost), bounds)
 
 
 def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple[float, Gait]],
@@ -1077,11 +1077,11 @@ def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple
         problem = CodesignProblem(problem.config.with_(nodes=nodes), problem.scaling, problem.ratio_bounds,
                                   problem.base, gear_bounds=problem.gear_bounds)
         solver = FixedRatioSolver(problem.config, problem.scaling, problem.base, step)
-        fixed = _history(fixed, solver.solve(problem.base.ratio, fixed))
+        fixed = after_mesh(fixed, solver.solve(problem.base.ratio, fixed))
         # the nominal start again, from the fine nominal gait: refining only the coarse optima can keep a
         # coarse gait family that the fine mesh prices above the nominal walker's own optimum
         fresh = problem.solve(fixed, problem.design_values()[0], step=step)
-        fresh = with_meshes(fresh, [(fresh.nodes, mesh_label(fresh))])
+        fresh = with_meshes(fresh, mesh_history(fresh))
         done: list[tuple[Gait, Gait]] = []  # (coarse optimum, its fine solve)
         fine_tried = []
         for r0, coarse in tried:
@@ -1091,7 +1091,7 @@ def _refine(problem: CodesignProblem, fixed: Gait, best: Gait, tried: list[tuple
                 # into the co-design NLP ends far away (1000 iterations, human walker)
                 r = clamp_ratio(coarse.design["ratio"], problem.ratio_bounds) if coarse.converged else r0
                 start = solver.solve(r, coarse if coarse.converged else fixed)
-                fine = _history(coarse, problem.solve(start, r, step=step, initial_gear=coarse.design.get("gear")))
+                fine = after_mesh(coarse, problem.solve(start, r, step=step, initial_gear=coarse.design.get("gear")))
                 done.append((coarse, fine))
             fine_tried.append((r0, fine))
         fine_tried[0] = (fine_tried[0][0], _cheapest([fresh, fine_tried[0][1]]))

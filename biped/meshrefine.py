@@ -43,7 +43,7 @@ import dataclasses
 from typing import Any, Callable, Iterable
 
 __all__ = ["MAX_INTERVALS", "MESH_REASON", "check_max_intervals", "finer_mesh", "inaccurate", "mesh_label",
-           "with_meshes", "refine_gait"]
+           "mesh_history", "with_meshes", "after_mesh", "refine_gait"]
 
 #: Default largest mesh [intervals] the refinement goes to (25 -> 50 -> 100 -> 200).
 MAX_INTERVALS = 200
@@ -80,6 +80,16 @@ def with_meshes(gait: Any, meshes: Iterable[tuple[int, str]]) -> Any:
     return dataclasses.replace(gait, stats={**gait.stats, "meshes": tuple((int(n), str(v)) for n, v in meshes)})
 
 
+def mesh_history(gait: Any) -> list[tuple[int, str]]:
+    """The meshes ``gait`` was solved on (``stats["meshes"]``), or its own mesh if it has none recorded."""
+    return list(gait.stats.get("meshes") or ()) or [(gait.nodes, mesh_label(gait))]
+
+
+def after_mesh(coarse: Any, fine: Any) -> Any:
+    """``fine`` (solved from ``coarse`` on a finer mesh) with the meshes of ``coarse`` and its own."""
+    return with_meshes(fine, [*mesh_history(coarse), (fine.nodes, mesh_label(fine))])
+
+
 def refine_gait(solve_on: Callable[[int, Any], Any], gait: Any, max_intervals: int = MAX_INTERVALS) -> Any:
     """Solve again on ``2 N``, ``4 N``... intervals while ``gait`` is rejected for its mesh.
 
@@ -100,11 +110,10 @@ def refine_gait(solve_on: Callable[[int, Any], Any], gait: Any, max_intervals: i
         on the last mesh tried), with ``stats["meshes"]`` (module docstring).
         A gait that needed no refinement is returned with its one mesh.
     """
-    meshes = list(gait.stats.get("meshes", ())) or [(gait.nodes, mesh_label(gait))]
+    gait = with_meshes(gait, mesh_history(gait))
     while gait.reason == MESH_REASON:
         nodes = finer_mesh(gait.nodes, max_intervals)
         if nodes is None:
             break
-        gait = solve_on(nodes, gait)
-        meshes.append((gait.nodes, mesh_label(gait)))
-    return with_meshes(gait, meshes)
+        gait = after_mesh(gait, solve_on(nodes, gait))
+    return gait
